@@ -156,10 +156,17 @@ fn f64_array<W: Write>(
         VtuEncoding::Binary => "binary",
         VtuEncoding::Ascii => "ascii",
     };
-    writeln!(
-        w,
-        "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"{fmt}\">"
-    )?;
+    if ncomp == 1 {
+        writeln!(
+            w,
+            "        <DataArray type=\"Float64\" Name=\"{name}\" format=\"{fmt}\">"
+        )?;
+    } else {
+        writeln!(
+            w,
+            "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"{fmt}\">"
+        )?;
+    }
     match enc {
         VtuEncoding::Binary => {
             let mut bytes = Vec::with_capacity(8 * vals.len());

@@ -381,7 +381,7 @@ impl CheckpointStore {
                 return Err(CheckpointError::io(
                     "use as checkpoint directory",
                     &self.dir,
-                    io::Error::new(io::ErrorKind::Other, "exists and is not a directory"),
+                    io::Error::other("exists and is not a directory"),
                 ))
             }
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}

@@ -33,9 +33,8 @@ enum Boundary {
 }
 
 const SCENE: [u8; 32] = [
-    0x5b, 0x0e, 0x3a, 0x91, 0x22, 0x4f, 0xd7, 0x08, 0x6c, 0xe1, 0x73, 0x19, 0xaa, 0x40, 0x0b,
-    0x5d, 0x88, 0x31, 0xc2, 0x7e, 0x04, 0x96, 0xf3, 0x2d, 0x61, 0xbe, 0x17, 0x4a, 0xd0, 0x39,
-    0x85, 0xec,
+    0x5b, 0x0e, 0x3a, 0x91, 0x22, 0x4f, 0xd7, 0x08, 0x6c, 0xe1, 0x73, 0x19, 0xaa, 0x40, 0x0b, 0x5d,
+    0x88, 0x31, 0xc2, 0x7e, 0x04, 0x96, 0xf3, 0x2d, 0x61, 0xbe, 0x17, 0x4a, 0xd0, 0x39, 0x85, 0xec,
 ];
 const TAG: &str = "2d/av+muscl";
 
@@ -58,7 +57,9 @@ fn fixture_state() -> FixtureState {
         time: 0.105,
         step: 42,
         dt: 2.5e-3,
-        x: (0..8).map(|i| [i as f64 * 0.1, -(i as f64) * 0.2]).collect(),
+        x: (0..8)
+            .map(|i| [i as f64 * 0.1, -(i as f64) * 0.2])
+            .collect(),
         // Values whose bits matter: negative zero, a subnormal, extremes.
         depth: vec![1.0, -0.0, 5e-324, f64::MAX, f64::MIN_POSITIVE, 1.0 / 3.0],
         flags: vec![0, 1, 2, 255],
@@ -81,7 +82,11 @@ fn committed_v1_fixture_loads() {
     let want = fixture_state();
     assert_eq!(loaded.value, want);
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&loaded.value.depth), bits(&want.depth), "bit-exact floats");
+    assert_eq!(
+        bits(&loaded.value.depth),
+        bits(&want.depth),
+        "bit-exact floats"
+    );
     assert_eq!(loaded.meta, fixture_meta());
     assert!(loaded.warnings.is_empty());
 
@@ -100,7 +105,10 @@ fn committed_v1_fixture_loads() {
     assert_eq!(&bytes[76..80], &crc32fast::hash(&bytes[h..]).to_le_bytes());
     assert_eq!(&bytes[80..82], &5u16.to_le_bytes());
     assert_eq!(&bytes[82..87], b"0.1.0");
-    assert_eq!(&bytes[h - 4..h], &crc32fast::hash(&bytes[..h - 4]).to_le_bytes());
+    assert_eq!(
+        &bytes[h - 4..h],
+        &crc32fast::hash(&bytes[..h - 4]).to_le_bytes()
+    );
     // The payload starts with the first field, `time`, as 8 little-endian bytes.
     assert_eq!(&bytes[h..h + 8], &0.105f64.to_bits().to_le_bytes());
 

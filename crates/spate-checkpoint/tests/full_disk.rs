@@ -115,7 +115,10 @@ fn full_disk_child() {
         .and_then(|s| s.downcast_ref::<std::io::Error>())
         .and_then(|e| e.raw_os_error());
     assert_eq!(efbig, Some(libc::EFBIG), "{err}");
-    assert!(err.to_string().contains(".ckpt-000000000003.spck.tmp-"), "{err}");
+    assert!(
+        err.to_string().contains(".ckpt-000000000003.spck.tmp-"),
+        "{err}"
+    );
 }
 
 fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {

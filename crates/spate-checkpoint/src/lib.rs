@@ -476,10 +476,8 @@ impl CheckpointStore {
                 }
                 Err(err) if err.is_incompatible() => return Err(err),
                 Err(err) => {
-                    warnings.push(format!(
-                        "skipped checkpoint {}: {err}; falling back to the previous checkpoint",
-                        e.path.display()
-                    ));
+                    // Every damage error names its file, so the message is the reason.
+                    warnings.push(format!("{err}; falling back to the previous checkpoint"));
                     failures.push((e.path, err));
                 }
             }

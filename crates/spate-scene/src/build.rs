@@ -1,0 +1,342 @@
+//! Building the initial solver state from a scene, as the SWE-SPHysics generator does.
+
+use crate::error::SceneError;
+use crate::format::*;
+use spate_sph::kernel::w;
+use spate_sph::{
+    bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation,
+    State, Vector,
+};
+use std::path::Path;
+
+/// A ready-to-run simulation of either dimension.
+pub enum Simulation {
+    /// A 1-D run.
+    D1(Run<1>),
+    /// A 2-D run.
+    D2(Run<2>),
+}
+
+/// A solver and its state.
+pub struct Run<const D: usize> {
+    /// The solver assembled for the scene's model.
+    pub solver: Solver<D>,
+    /// The state (initial, or loaded from a checkpoint).
+    pub state: State<D>,
+}
+
+/// Cells per direction of the generator, `int(L/Δ) + 1` (with a tolerance so that an exact
+/// integer ratio is not lost to rounding), and the realised spacing `L/n`.
+fn cells(length: f64, spacing: f64) -> (usize, f64) {
+    let n = (length / spacing * (1.0 + 1e-12)).floor() as usize + 1;
+    (n, length / n as f64)
+}
+
+/// The solver constants of a scene.
+pub fn params(scene: &Scene, h0_max: f64) -> Params {
+    let n = &scene.numerics;
+    let margin = 2.0 * h0_max;
+    let flat_manning = match &scene.bed {
+        Bed::Flat { manning, .. }
+        | Bed::PlaneSlope { manning, .. }
+        | Bed::Parabolic { manning, .. }
+        | Bed::Paraboloid { manning, .. } => *manning,
+        Bed::Blocks { .. } | Bed::File { .. } => 0.0,
+    };
+    Params {
+        g: scene.physics.g,
+        rho_w: scene.physics.rho_w,
+        stabilisation: match n.stabilisation {
+            StabilisationSpec::ArtificialViscosity { alpha } => {
+                Stabilisation::ArtificialViscosity { alpha }
+            }
+            StabilisationSpec::LaxFriedrichs => Stabilisation::LaxFriedrichs,
+            StabilisationSpec::TwoShockRiemann => Stabilisation::TwoShockRiemann,
+        },
+        muscl: n.muscl,
+        nr_tolerance: n.newton_raphson.tolerance,
+        nr_max_iterations: n.newton_raphson.max_iterations,
+        nr_every_steps: n.newton_raphson.every_steps,
+        variable_dt: n.time_step.variable,
+        dt_max: n.time_step.max,
+        courant: n.time_step.courant,
+        dt_min: n.time_step.min,
+        output_interval: scene.time.output_interval,
+        end_time: scene.time.end,
+        flat_manning,
+        friction_min_depth: scene.friction.as_ref().map_or(0.0, |f| f.min_depth),
+        h_cap_factor: n.h_cap_factor,
+        domain_min: scene.domain.min.iter().map(|x| x - margin).collect(),
+        domain_max: scene.domain.max.iter().map(|x| x + margin).collect(),
+    }
+}
+
+/// One particle of the generator before depth and mass are known.
+struct Seed<const D: usize> {
+    x: Vector<D>,
+    surface: f64,
+    v: Vector<D>,
+    area: f64,
+    h0: f64,
+    /// Σ_k W(k·Δ, h0)·area over the infinite lattice of the particle's block: the depth a
+    /// uniform interior lattice reads by summation, per unit nominal depth.
+    lattice: f64,
+}
+
+/// `Σ_k W(|k∘Δ|, h)·ΠΔ` over an infinite lattice with spacings `delta`.
+fn lattice_sum<const D: usize>(delta: [f64; D], h: f64) -> f64 {
+    let reach: Vec<i64> = delta.iter().map(|d| (2.0 * h / d).ceil() as i64 + 1).collect();
+    let area: f64 = delta.iter().product();
+    let mut sum = 0.0;
+    if D == 1 {
+        for k in -reach[0]..=reach[0] {
+            sum += w::<D>((k as f64 * delta[0]).abs(), h);
+        }
+    } else {
+        for k in -reach[0]..=reach[0] {
+            for l in -reach[1]..=reach[1] {
+                let r = ((k as f64 * delta[0]).powi(2) + (l as f64 * delta[1]).powi(2)).sqrt();
+                sum += w::<D>(r, h);
+            }
+        }
+    }
+    sum * area
+}
+
+fn vector<const D: usize>(c: &[f64]) -> Vector<D> {
+    Vector::<D>::from_iterator(c.iter().copied())
+}
+
+fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
+    let coef = scene.numerics.h_coefficient;
+    let mut out = Vec::new();
+    for region in &scene.fluid {
+        match region {
+            FluidRegion::Block1d { from, to, spacing, surface, velocity } => {
+                let (n, dx) = cells(to - from, *spacing);
+                let h0 = coef * dx;
+                let lattice = lattice_sum::<1>([dx], h0);
+                for k in 0..n {
+                    let x = from + (k as f64 + 0.5) * dx;
+                    let s = (x - from) / (to - from);
+                    out.push(Seed {
+                        x: vector(&[x]),
+                        surface: surface[0] + s * (surface[1] - surface[0]),
+                        v: vector(&[velocity[0] + s * (velocity[1] - velocity[0])]),
+                        area: dx,
+                        h0,
+                        lattice,
+                    });
+                }
+            }
+            FluidRegion::Block2d { origin, size, spacing, surface, u, v } => {
+                let (nx, dx) = cells(size[0], *spacing);
+                let (ny, dy) = cells(size[1], *spacing);
+                let h0 = coef * 0.5 * (dx + dy);
+                let lattice = lattice_sum::<2>([dx, dy], h0);
+                let bilinear = |c: &[f64; 4], s: f64, t: f64| {
+                    (1.0 - s) * (1.0 - t) * c[0] + s * (1.0 - t) * c[1] + (1.0 - s) * t * c[2] + s * t * c[3]
+                };
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let x = origin[0] + (i as f64 + 0.5) * dx;
+                        let y = origin[1] + (j as f64 + 0.5) * dy;
+                        let s = (x - origin[0]) / size[0];
+                        let t = (y - origin[1]) / size[1];
+                        out.push(Seed {
+                            x: vector(&[x, y]),
+                            surface: bilinear(surface, s, t),
+                            v: vector(&[bilinear(u, s, t), bilinear(v, s, t)]),
+                            area: dx * dy,
+                            h0,
+                            lattice,
+                        });
+                    }
+                }
+            }
+            FluidRegion::Circle { center, radius, spacing, surface, velocity } => {
+                let rings = ((radius / spacing).round() as usize).max(1);
+                let dr = radius / rings as f64;
+                let h0 = coef * dr;
+                let lattice = lattice_sum::<2>([dr, dr], h0);
+                for k in 0..rings {
+                    let rk = (k as f64 + 0.5) * dr;
+                    let count = ((2.0 * std::f64::consts::PI * rk / dr).round() as usize).max(1);
+                    let area = 2.0 * std::f64::consts::PI * rk * dr / count as f64;
+                    for q in 0..count {
+                        // rotate every other ring by half a slot so rings do not line up radially
+                        let th = 2.0 * std::f64::consts::PI * (q as f64 + 0.5 * (k % 2) as f64) / count as f64;
+                        out.push(Seed {
+                            x: vector(&[center[0] + rk * th.cos(), center[1] + rk * th.sin()]),
+                            surface: *surface,
+                            v: vector(&[velocity[0], velocity[1]]),
+                            area,
+                            h0,
+                            lattice,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Grid of bottom particles at cell centres of `[lo, hi]` with spacing about `spacing`.
+fn bed_grid<const D: usize>(lo: &[f64], hi: &[f64], spacing: f64, mut f: impl FnMut(Vector<D>, f64)) {
+    let (nx, dx) = cells(hi[0] - lo[0], spacing);
+    if D == 1 {
+        for i in 0..nx {
+            f(vector(&[lo[0] + (i as f64 + 0.5) * dx]), dx);
+        }
+    } else {
+        let (ny, dy) = cells(hi[1] - lo[1], spacing);
+        for j in 0..ny {
+            for i in 0..nx {
+                f(
+                    vector(&[lo[0] + (i as f64 + 0.5) * dx, lo[1] + (j as f64 + 0.5) * dy]),
+                    dx * dy,
+                );
+            }
+        }
+    }
+}
+
+/// Bottom particles of the scene's bed, or `None` for a flat (or uniform) bed.
+fn bottom<const D: usize>(scene: &Scene, base: &Path) -> Result<Option<BottomParticles<D>>, SceneError> {
+    let mut b = BottomParticles::<D>::default();
+    let lo = &scene.domain.min;
+    let hi = &scene.domain.max;
+    let push = |b: &mut BottomParticles<D>, x: Vector<D>, e: f64, n: f64, h: f64, a: f64| {
+        b.x.push(x);
+        b.elevation.push(e);
+        b.manning.push(n);
+        b.h.push(h);
+        b.area.push(a);
+    };
+    match &scene.bed {
+        Bed::Flat { .. } => return Ok(None),
+        Bed::PlaneSlope { spacing, flat_until, elevation, slope_degrees, h_coefficient, manning } => {
+            let tan = slope_degrees.to_radians().tan();
+            let (_, dx) = cells(hi[0] - lo[0], *spacing);
+            bed_grid::<D>(lo, hi, *spacing, |x, a| {
+                let e = if x[0] <= *flat_until { *elevation } else { elevation + (x[0] - flat_until) * tan };
+                push(&mut b, x, e, *manning, h_coefficient * dx, a);
+            });
+        }
+        Bed::Parabolic { spacing, x0, y0, a, h0, h_coefficient, manning } => {
+            let (_, dx) = cells(hi[0] - lo[0], *spacing);
+            bed_grid::<D>(lo, hi, *spacing, |x, area| {
+                let s = ((x[0] - x0) / a).clamp(-1.0, 1.0);
+                push(&mut b, x, y0 + h0 * s * s, *manning, h_coefficient * dx, area);
+            });
+        }
+        Bed::Paraboloid { spacing, center, a, h0, h_coefficient, manning } => {
+            // node-centred grid (i−1)Δ, i = 1..n+2 as the reference generator
+            let (nx, dx) = cells(hi[0] - lo[0], *spacing);
+            let (ny, dy) = cells(hi[1] - lo[1], *spacing);
+            let h = h_coefficient * 0.5 * (dx + dy);
+            for j in 0..ny + 2 {
+                for i in 0..nx + 2 {
+                    let x = lo[0] + i as f64 * dx;
+                    let y = lo[1] + j as f64 * dy;
+                    let r2 = (x - center[0]).powi(2) + (y - center[1]).powi(2);
+                    push(&mut b, vector(&[x, y]), h0 * r2 / (a * a), *manning, h, dx * dy);
+                }
+            }
+        }
+        Bed::Blocks { blocks } => {
+            for blk in blocks {
+                let (_, dx) = cells(blk.max[0] - blk.min[0], blk.spacing);
+                let dy = if D == 2 { cells(blk.max[1] - blk.min[1], blk.spacing).1 } else { dx };
+                let h = blk.h_coefficient * 0.5 * (dx + dy);
+                bed_grid::<D>(&blk.min, &blk.max, blk.spacing, |x, a| {
+                    push(&mut b, x, blk.elevation, blk.manning, h, a);
+                });
+            }
+        }
+        Bed::File { path } => {
+            let file = base.join(path);
+            crate::bedfile::read::<D>(&file, &mut b)?;
+        }
+    }
+    let uniform = b.elevation.windows(2).all(|w| w[0] == w[1]) && b.manning.windows(2).all(|w| w[0] == w[1]);
+    if uniform && !matches!(scene.bed, Bed::File { .. } | Bed::Blocks { .. }) {
+        return Ok(None);
+    }
+    Ok(Some(b))
+}
+
+fn flat_elevation(scene: &Scene) -> f64 {
+    match &scene.bed {
+        Bed::Flat { elevation, .. } => *elevation,
+        Bed::PlaneSlope { elevation, .. } => *elevation,
+        Bed::Parabolic { y0, h0, .. } => y0 + h0,
+        _ => 0.0,
+    }
+}
+
+/// Build the solver for a state of this scene (fresh or loaded from a checkpoint).
+pub fn solver_for<const D: usize>(scene: &Scene, state: &State<D>) -> Solver<D> {
+    let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
+    let friction = scene.friction.is_some()
+        && match &state.bottom {
+            Some(b) => b.manning.iter().any(|n| *n > 0.0),
+            None => params(scene, 0.0).flat_manning > 0.0,
+        };
+    // the kill box margin is fixed from the initial h0 (stored in the state's h0 column)
+    Solver::new(params(scene, h0_max), friction, state)
+}
+
+/// Build the initial state and its solver.
+pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, SceneError> {
+    let bottom = bottom::<D>(scene, base)?;
+    let seeds = seeds::<D>(scene);
+    let beds: Vec<Option<f64>> = match &bottom {
+        Some(b) => bed_elevation_at(b, &seeds.iter().map(|s| s.x).collect::<Vec<_>>()),
+        None => vec![Some(flat_elevation(scene)); seeds.len()],
+    };
+    let rw = scene.physics.rho_w;
+    let mut f = Fluid::<D>::default();
+    for (s, b) in seeds.iter().zip(&beds) {
+        let Some(b) = b else { continue };
+        let d = s.surface - b;
+        if d <= 0.0 {
+            continue; // dry at t = 0: below the bed, dropped as in the guide
+        }
+        f.id.push(f.id.len() as u64);
+        f.x.push(s.x);
+        f.v.push(s.v);
+        f.v_half.push(s.v);
+        // mass so that summation on the interior lattice reads the nominal depth
+        f.mass.push(rw * d * s.area / s.lattice);
+        f.rho.push(rw * d);
+        f.rho0.push(rw * d);
+        f.h.push(s.h0);
+        f.h0.push(s.h0);
+    }
+    if f.is_empty() {
+        return Err(SceneError::Invalid {
+            path: base.to_path_buf(),
+            problems: vec![crate::error::Problem {
+                field: "fluid".into(),
+                value: format!("{} lattice points", seeds.len()),
+                expected: "must put some water above the bed (every point is dry)".into(),
+            }],
+        });
+    }
+    let mut state = State {
+        fluid: f,
+        bottom,
+        flat_elevation: flat_elevation(scene),
+        time: 0.0,
+        step: 0,
+        dt_prev: 0.0,
+        next_output: 1,
+        ledger: MassLedger::default(),
+        initial_mass: 0.0,
+    };
+    let mut solver = solver_for(scene, &state);
+    solver.initialise(&mut state);
+    Ok(Run { solver, state })
+}

@@ -1,0 +1,345 @@
+//! The scene file format (JSON, SI units). Every struct denies unknown fields, so a misspelt
+//! option is an error instead of being silently ignored.
+
+use serde::{Deserialize, Serialize};
+
+/// A complete scene: what to simulate, how, for how long, and what to write.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name of the scene (used in job names and plot titles).
+    pub name: String,
+    /// Free text for people.
+    #[serde(default)]
+    pub description: String,
+    /// Space dimension: 1 or 2.
+    pub dimension: usize,
+    /// Physical constants.
+    #[serde(default)]
+    pub physics: Physics,
+    /// Numerical scheme options.
+    pub numerics: Numerics,
+    /// End time and output interval.
+    pub time: TimeControl,
+    /// The domain box (particles leaving it are removed).
+    pub domain: Domain,
+    /// The bed.
+    pub bed: Bed,
+    /// Manning friction; omitted means no friction.
+    #[serde(default)]
+    pub friction: Option<Friction>,
+    /// The water initially present.
+    pub fluid: Vec<FluidRegion>,
+    /// What to write.
+    #[serde(default)]
+    pub output: Output,
+}
+
+/// Physical constants.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Physics {
+    /// Gravity (m/s²).
+    #[serde(default = "default_g")]
+    pub g: f64,
+    /// Water density (kg/m³).
+    #[serde(default = "default_rho_w")]
+    pub rho_w: f64,
+}
+
+fn default_g() -> f64 {
+    9.81
+}
+fn default_rho_w() -> f64 {
+    1000.0
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            g: default_g(),
+            rho_w: default_rho_w(),
+        }
+    }
+}
+
+/// Stabilisation option of the guide (1, 2 or 3).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum StabilisationSpec {
+    /// Option 1: artificial viscosity with coefficient `alpha`.
+    ArtificialViscosity {
+        /// Coefficient α (the guide suggests 2).
+        alpha: f64,
+    },
+    /// Option 2: Lax–Friedrichs flux.
+    LaxFriedrichs,
+    /// Option 3: two-shock Riemann solver.
+    TwoShockRiemann,
+}
+
+/// Numerical options.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Numerics {
+    /// Stabilisation term.
+    pub stabilisation: StabilisationSpec,
+    /// MUSCL reconstruction with minmod.
+    pub muscl: bool,
+    /// Newton–Raphson depth solve.
+    #[serde(default)]
+    pub newton_raphson: NewtonRaphson,
+    /// Time step control.
+    pub time_step: TimeStep,
+    /// Smoothing-length coefficient: `h0 = coef·spacing` (the guide suggests 1.2).
+    #[serde(default = "default_coef")]
+    pub h_coefficient: f64,
+    /// A particle with `h > h_cap_factor·h0` is removed (the reference uses 100).
+    #[serde(default = "default_h_cap")]
+    pub h_cap_factor: f64,
+}
+
+fn default_coef() -> f64 {
+    1.2
+}
+fn default_h_cap() -> f64 {
+    100.0
+}
+
+/// Newton–Raphson controls.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NewtonRaphson {
+    /// Relative tolerance (the guide suggests 1e-3).
+    pub tolerance: f64,
+    /// Run it every this many steps; other steps integrate the continuity equation.
+    pub every_steps: u32,
+    /// Iteration cap.
+    pub max_iterations: u32,
+}
+
+impl Default for NewtonRaphson {
+    fn default() -> Self {
+        NewtonRaphson {
+            tolerance: 1e-3,
+            every_steps: 1,
+            max_iterations: 50,
+        }
+    }
+}
+
+/// Time step control.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeStep {
+    /// Variable time step from the Courant condition.
+    pub variable: bool,
+    /// Maximum time step, or the fixed one when `variable` is false (s).
+    pub max: f64,
+    /// Courant number (0 < C < 1).
+    pub courant: f64,
+    /// A time step below this is a numerical failure (s).
+    #[serde(default = "default_dt_min")]
+    pub min: f64,
+}
+
+fn default_dt_min() -> f64 {
+    1e-9
+}
+
+/// End time and output schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeControl {
+    /// Simulated end time (s).
+    pub end: f64,
+    /// Output interval (s): frames at exactly `k·interval`.
+    pub output_interval: f64,
+}
+
+/// The domain box, `min` and `max` corners with `dimension` components each.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner.
+    pub min: Vec<f64>,
+    /// Upper corner.
+    pub max: Vec<f64>,
+}
+
+/// Manning friction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Friction {
+    /// Minimum depth used in the friction term (m); the guide uses 0.001.
+    pub min_depth: f64,
+}
+
+/// Bed description. Bottom particles carry it; a bed that turns out uniform runs as a flat bed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Bed {
+    /// A flat bed at one elevation (no bed code runs).
+    Flat {
+        /// Elevation (m).
+        elevation: f64,
+        /// Manning coefficient.
+        #[serde(default)]
+        manning: f64,
+    },
+    /// 1-D plane slope: flat at `elevation` up to `flat_until`, then rising at `slope_degrees`.
+    PlaneSlope {
+        /// Bottom-particle spacing (m).
+        spacing: f64,
+        /// End of the flat part (m).
+        flat_until: f64,
+        /// Elevation of the flat part (m).
+        elevation: f64,
+        /// Slope beyond `flat_until` (degrees).
+        slope_degrees: f64,
+        /// Bottom-particle smoothing coefficient.
+        #[serde(default = "default_coef")]
+        h_coefficient: f64,
+        /// Manning coefficient.
+        #[serde(default)]
+        manning: f64,
+    },
+    /// 1-D parabola `b − y0 = h0((x − x0)/a)²` for `|x − x0| ≤ a`, `y0 + h0` beyond.
+    Parabolic {
+        /// Bottom-particle spacing (m).
+        spacing: f64,
+        /// Vertex position (m).
+        x0: f64,
+        /// Vertex elevation (m).
+        y0: f64,
+        /// Half width (m).
+        a: f64,
+        /// Height change at `|x − x0| = a` (m); negative for a hump.
+        h0: f64,
+        /// Bottom-particle smoothing coefficient.
+        #[serde(default = "default_coef")]
+        h_coefficient: f64,
+        /// Manning coefficient.
+        #[serde(default)]
+        manning: f64,
+    },
+    /// 2-D paraboloid basin `b = h0·r²/a²` about `center` (Thacker).
+    Paraboloid {
+        /// Bottom-particle spacing (m).
+        spacing: f64,
+        /// Basin centre.
+        center: Vec<f64>,
+        /// Radius at which `b = h0` (m).
+        a: f64,
+        /// Elevation at radius `a` (m).
+        h0: f64,
+        /// Bottom-particle smoothing coefficient.
+        #[serde(default = "default_coef")]
+        h_coefficient: f64,
+        /// Manning coefficient.
+        #[serde(default)]
+        manning: f64,
+    },
+    /// Flat blocks of bottom particles, each with its own elevation, spacing, smoothing
+    /// coefficient and Manning n (later blocks do not replace earlier ones; they add).
+    Blocks {
+        /// The blocks.
+        blocks: Vec<BedBlock>,
+    },
+    /// Bottom particles from a text file: one row per particle, whitespace or comma separated,
+    /// `x b n h_b length` in 1-D and `x y b n h_b area` in 2-D; `#` starts a comment; an
+    /// optional first line with only the row count (SWE-SPHysics layout) is accepted.
+    File {
+        /// Path relative to the scene file's folder.
+        path: String,
+    },
+}
+
+/// One block of bottom particles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BedBlock {
+    /// Lower corner.
+    pub min: Vec<f64>,
+    /// Upper corner.
+    pub max: Vec<f64>,
+    /// Elevation (m).
+    pub elevation: f64,
+    /// Spacing (m).
+    pub spacing: f64,
+    /// Smoothing coefficient.
+    #[serde(default = "default_coef")]
+    pub h_coefficient: f64,
+    /// Manning coefficient.
+    #[serde(default)]
+    pub manning: f64,
+}
+
+/// A region of water at `t = 0`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FluidRegion {
+    /// 1-D block from `from` to `to`, surface and velocity linear between the ends.
+    Block1d {
+        /// Start (m).
+        from: f64,
+        /// End (m).
+        to: f64,
+        /// Particle spacing (m).
+        spacing: f64,
+        /// Free-surface elevation at the start and the end (m).
+        surface: [f64; 2],
+        /// Velocity at the start and the end (m/s).
+        velocity: [f64; 2],
+    },
+    /// 2-D rectangle with surface and velocity bilinear between the four corners
+    /// (order south-west, south-east, north-west, north-east, as in the guide).
+    Block2d {
+        /// South-west corner.
+        origin: [f64; 2],
+        /// Size in x and y (m).
+        size: [f64; 2],
+        /// Particle spacing (m).
+        spacing: f64,
+        /// Surface elevation at SW, SE, NW, NE (m).
+        surface: [f64; 4],
+        /// x velocity at SW, SE, NW, NE (m/s).
+        u: [f64; 4],
+        /// y velocity at SW, SE, NW, NE (m/s).
+        v: [f64; 4],
+    },
+    /// 2-D disc of still or uniformly moving water on concentric rings (the guide's
+    /// "circular distribution").
+    Circle {
+        /// Centre.
+        center: [f64; 2],
+        /// Radius (m).
+        radius: f64,
+        /// Ring spacing (m).
+        spacing: f64,
+        /// Surface elevation (m).
+        surface: f64,
+        /// Velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 2],
+    },
+}
+
+/// Outputs of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// CSV frames (`frames.csv` plus one CSV per output time).
+    #[serde(default = "default_true")]
+    pub csv: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output { csv: true }
+    }
+}

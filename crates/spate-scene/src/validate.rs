@@ -1,0 +1,252 @@
+//! Scene validation: collects every problem, each with field path, value and the valid range.
+
+use crate::error::Problem;
+use crate::format::*;
+
+struct Check {
+    problems: Vec<Problem>,
+}
+
+impl Check {
+    fn fail(&mut self, field: impl Into<String>, value: impl std::fmt::Debug, expected: &str) {
+        self.problems.push(Problem {
+            field: field.into(),
+            value: format!("{value:?}"),
+            expected: expected.to_string(),
+        });
+    }
+
+    fn positive(&mut self, field: impl Into<String>, v: f64) {
+        if !(v.is_finite() && v > 0.0) {
+            self.fail(field, v, "must be a finite number > 0");
+        }
+    }
+
+    fn non_negative(&mut self, field: impl Into<String>, v: f64) {
+        if !(v.is_finite() && v >= 0.0) {
+            self.fail(field, v, "must be a finite number ≥ 0");
+        }
+    }
+
+    fn finite(&mut self, field: impl Into<String>, v: f64) {
+        if !v.is_finite() {
+            self.fail(field, v, "must be a finite number");
+        }
+    }
+
+    fn finite_all(&mut self, field: &str, v: &[f64]) {
+        for (k, x) in v.iter().enumerate() {
+            self.finite(format!("{field}[{k}]"), *x);
+        }
+    }
+
+    fn len(&mut self, field: &str, v: &[f64], dim: usize) -> bool {
+        if v.len() != dim {
+            self.fail(field, v, &format!("must have {dim} components (the scene's dimension)"));
+            false
+        } else {
+            self.finite_all(field, v);
+            true
+        }
+    }
+
+    fn coefficient(&mut self, field: impl Into<String>, v: f64) {
+        if !(v.is_finite() && (0.5..=10.0).contains(&v)) {
+            self.fail(field, v, "must be between 0.5 and 10 (the guide suggests 1.2)");
+        }
+    }
+}
+
+/// Check a parsed scene; returns every problem found (empty when valid).
+pub fn validate(s: &Scene) -> Vec<Problem> {
+    let mut c = Check { problems: Vec::new() };
+    let dim = s.dimension;
+    if dim != 1 && dim != 2 {
+        c.fail("dimension", dim, "must be 1 or 2");
+        return c.problems;
+    }
+    if s.name.trim().is_empty() {
+        c.fail("name", &s.name, "must not be empty");
+    }
+    c.positive("physics.g", s.physics.g);
+    c.positive("physics.rho_w", s.physics.rho_w);
+    let n = &s.numerics;
+    if let StabilisationSpec::ArtificialViscosity { alpha } = n.stabilisation {
+        c.positive("numerics.stabilisation.alpha", alpha);
+    }
+    let nr = &n.newton_raphson;
+    if !(nr.tolerance.is_finite() && nr.tolerance > 0.0 && nr.tolerance < 0.5) {
+        c.fail("numerics.newton_raphson.tolerance", nr.tolerance, "must be in (0, 0.5); the guide suggests 1e-3");
+    }
+    if nr.every_steps == 0 {
+        c.fail("numerics.newton_raphson.every_steps", nr.every_steps, "must be ≥ 1 (1 = every step)");
+    }
+    if nr.max_iterations == 0 || nr.max_iterations > 10_000 {
+        c.fail("numerics.newton_raphson.max_iterations", nr.max_iterations, "must be between 1 and 10000");
+    }
+    let ts = &n.time_step;
+    c.positive("numerics.time_step.max", ts.max);
+    if !(ts.courant.is_finite() && ts.courant > 0.0 && ts.courant < 1.0) {
+        c.fail("numerics.time_step.courant", ts.courant, "must be in (0, 1); the guide uses 0.4");
+    }
+    if !(ts.min.is_finite() && ts.min > 0.0 && ts.min < ts.max) {
+        c.fail("numerics.time_step.min", ts.min, "must be > 0 and below numerics.time_step.max");
+    }
+    c.coefficient("numerics.h_coefficient", n.h_coefficient);
+    if !(n.h_cap_factor.is_finite() && n.h_cap_factor > 1.0) {
+        c.fail("numerics.h_cap_factor", n.h_cap_factor, "must be > 1 (the reference uses 100)");
+    }
+    c.positive("time.end", s.time.end);
+    c.positive("time.output_interval", s.time.output_interval);
+    if s.time.output_interval.is_finite()
+        && s.time.end.is_finite()
+        && s.time.output_interval > 0.0
+        && s.time.end / s.time.output_interval > 1e7
+    {
+        c.fail("time.output_interval", s.time.output_interval, "gives more than 10^7 frames; use a longer interval");
+    }
+    let dom_ok = c.len("domain.min", &s.domain.min, dim) & c.len("domain.max", &s.domain.max, dim);
+    if dom_ok {
+        for d in 0..dim {
+            if !(s.domain.max[d] > s.domain.min[d]) {
+                c.fail(format!("domain.max[{d}]"), s.domain.max[d], &format!("must exceed domain.min[{d}] = {}", s.domain.min[d]));
+            }
+        }
+    }
+    let inside = |p: &[f64]| dom_ok && p.iter().enumerate().all(|(d, x)| *x >= s.domain.min[d] - 1e-9 && *x <= s.domain.max[d] + 1e-9);
+    match &s.bed {
+        Bed::Flat { elevation, manning } => {
+            c.finite("bed.elevation", *elevation);
+            c.non_negative("bed.manning", *manning);
+        }
+        Bed::PlaneSlope { spacing, flat_until, elevation, slope_degrees, h_coefficient, manning } => {
+            if dim != 1 {
+                c.fail("bed.type", "plane_slope", "is a 1-D bed; use blocks, paraboloid or file in 2-D");
+            }
+            c.positive("bed.spacing", *spacing);
+            c.finite("bed.flat_until", *flat_until);
+            c.finite("bed.elevation", *elevation);
+            if !(slope_degrees.is_finite() && slope_degrees.abs() < 89.0) {
+                c.fail("bed.slope_degrees", slope_degrees, "must be between -89 and 89 degrees");
+            }
+            c.coefficient("bed.h_coefficient", *h_coefficient);
+            c.non_negative("bed.manning", *manning);
+        }
+        Bed::Parabolic { spacing, x0, y0, a, h0, h_coefficient, manning } => {
+            if dim != 1 {
+                c.fail("bed.type", "parabolic", "is a 1-D bed; use paraboloid in 2-D");
+            }
+            c.positive("bed.spacing", *spacing);
+            c.finite("bed.x0", *x0);
+            c.finite("bed.y0", *y0);
+            c.positive("bed.a", *a);
+            c.finite("bed.h0", *h0);
+            c.coefficient("bed.h_coefficient", *h_coefficient);
+            c.non_negative("bed.manning", *manning);
+        }
+        Bed::Paraboloid { spacing, center, a, h0, h_coefficient, manning } => {
+            if dim != 2 {
+                c.fail("bed.type", "paraboloid", "is a 2-D bed; use parabolic in 1-D");
+            }
+            c.positive("bed.spacing", *spacing);
+            c.len("bed.center", center, 2);
+            c.positive("bed.a", *a);
+            c.finite("bed.h0", *h0);
+            c.coefficient("bed.h_coefficient", *h_coefficient);
+            c.non_negative("bed.manning", *manning);
+        }
+        Bed::Blocks { blocks } => {
+            if blocks.is_empty() {
+                c.fail("bed.blocks", "[]", "must list at least one block");
+            }
+            for (k, b) in blocks.iter().enumerate() {
+                let f = format!("bed.blocks[{k}]");
+                if c.len(&format!("{f}.min"), &b.min, dim) & c.len(&format!("{f}.max"), &b.max, dim) {
+                    for d in 0..dim {
+                        if !(b.max[d] > b.min[d]) {
+                            c.fail(format!("{f}.max[{d}]"), b.max[d], &format!("must exceed {f}.min[{d}] = {}", b.min[d]));
+                        }
+                    }
+                }
+                c.finite(format!("{f}.elevation"), b.elevation);
+                c.positive(format!("{f}.spacing"), b.spacing);
+                c.coefficient(format!("{f}.h_coefficient"), b.h_coefficient);
+                c.non_negative(format!("{f}.manning"), b.manning);
+            }
+        }
+        Bed::File { path } => {
+            if let Some(why) = crate::unsafe_relative_path(path) {
+                c.fail("bed.path", path, &why);
+            }
+        }
+    }
+    if let Some(fr) = &s.friction {
+        c.positive("friction.min_depth", fr.min_depth);
+    }
+    if s.fluid.is_empty() {
+        c.fail("fluid", "[]", "must list at least one region of water");
+    }
+    for (k, r) in s.fluid.iter().enumerate() {
+        let f = format!("fluid[{k}]");
+        match r {
+            FluidRegion::Block1d { from, to, spacing, surface, velocity } => {
+                if dim != 1 {
+                    c.fail(format!("{f}.type"), "block_1d", "is a 1-D region; use block_2d or circle in 2-D");
+                    continue;
+                }
+                c.positive(format!("{f}.spacing"), *spacing);
+                c.finite_all(&format!("{f}.surface"), surface);
+                c.finite_all(&format!("{f}.velocity"), velocity);
+                if !(to > from) {
+                    c.fail(format!("{f}.to"), to, &format!("must exceed {f}.from = {from}"));
+                }
+                if !inside(&[*from]) || !inside(&[*to]) {
+                    c.fail(format!("{f}"), [from, to], "must lie inside the domain box");
+                }
+            }
+            FluidRegion::Block2d { origin, size, spacing, surface, u, v } => {
+                if dim != 2 {
+                    c.fail(format!("{f}.type"), "block_2d", "is a 2-D region; use block_1d in 1-D");
+                    continue;
+                }
+                c.positive(format!("{f}.spacing"), *spacing);
+                c.finite_all(&format!("{f}.origin"), origin);
+                c.positive(format!("{f}.size[0]"), size[0]);
+                c.positive(format!("{f}.size[1]"), size[1]);
+                c.finite_all(&format!("{f}.surface"), surface);
+                c.finite_all(&format!("{f}.u"), u);
+                c.finite_all(&format!("{f}.v"), v);
+                let far = [origin[0] + size[0], origin[1] + size[1]];
+                if !inside(origin) || !inside(&far) {
+                    c.fail(format!("{f}"), (origin, far), "must lie inside the domain box");
+                }
+            }
+            FluidRegion::Circle { center, radius, spacing, surface, velocity } => {
+                if dim != 2 {
+                    c.fail(format!("{f}.type"), "circle", "is a 2-D region; use block_1d in 1-D");
+                    continue;
+                }
+                c.positive(format!("{f}.radius"), *radius);
+                c.positive(format!("{f}.spacing"), *spacing);
+                c.finite(format!("{f}.surface"), *surface);
+                c.finite_all(&format!("{f}.velocity"), velocity);
+                c.finite_all(&format!("{f}.center"), center);
+                let lo = [center[0] - radius, center[1] - radius];
+                let hi = [center[0] + radius, center[1] + radius];
+                if !inside(&lo) || !inside(&hi) {
+                    c.fail(format!("{f}"), (center, radius), "must lie inside the domain box");
+                }
+            }
+        }
+        let spacing = match r {
+            FluidRegion::Block1d { spacing, .. } | FluidRegion::Block2d { spacing, .. } | FluidRegion::Circle { spacing, .. } => *spacing,
+        };
+        if dom_ok && spacing.is_finite() && spacing > 0.0 {
+            let cells: f64 = (0..dim).map(|d| (s.domain.max[d] - s.domain.min[d]) / spacing).product();
+            if cells > 5e7 {
+                c.fail(format!("{f}.spacing"), spacing, "would create more than 5·10^7 particles; use a coarser spacing");
+            }
+        }
+    }
+    c.problems
+}

@@ -1,0 +1,24 @@
+//! # spate-sph — the SWE-SPH solver core
+//!
+//! Smoothed particle hydrodynamics for the shallow-water equations as in SWE-SPHysics
+//! (Vacondio, Rogers, Stansby & Mignosa): variable smoothing length with a Newton–Raphson
+//! depth solve and the grad-h (Ω) factor, three stabilisation options, MUSCL with minmod,
+//! bed from bottom particles, Manning friction and a variable leap-frog time step.
+//!
+//! One code serves 1-D and 2-D: everything is generic over `const D: usize` with nalgebra
+//! vectors. The crate never reads files, clocks, signals or the environment: the caller builds
+//! a [`State`] (see `spate-scene`), assembles a [`Solver`] once and calls [`Solver::step`].
+//! Every sum over neighbours runs in a fixed order, so results are the same bits for any
+//! thread count and across checkpoint/resume.
+
+pub mod kernel;
+pub mod model;
+pub mod neighbours;
+pub mod params;
+pub mod solver;
+pub mod state;
+
+pub use model::ModelChoice;
+pub use params::{Params, Stabilisation};
+pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
+pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};

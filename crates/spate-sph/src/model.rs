@@ -1,0 +1,113 @@
+//! The parts a scene can switch on, as compile-time components.
+//!
+//! A run's model is chosen once, in [`crate::Solver::new`]: stabilisation is a type, MUSCL,
+//! bed and friction are `const bool` parameters of the generic step, so a flat, frictionless
+//! scene without MUSCL compiles to a step with no bed, friction or gradient code in its loops
+//! and allocates none of their arrays.
+
+use crate::params::Stabilisation;
+
+/// Stabilisation of the pair interaction (the Π term, or the Riemann pressure).
+pub trait StabilisationTerm: Copy + Send + Sync + 'static {
+    /// Whether the pair pressure comes from the two-shock Riemann solver (Π is then zero).
+    const RIEMANN: bool;
+    /// Π for a pair with reconstructed velocity jump projected on `r`: `s = r_ij·(v_R − v_L)`.
+    fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64;
+}
+
+/// Monaghan's artificial viscosity without the quadratic term, on approaching pairs only.
+#[derive(Clone, Copy, Debug)]
+pub struct ArtificialViscosity {
+    /// Coefficient α.
+    pub alpha: f64,
+}
+
+impl StabilisationTerm for ArtificialViscosity {
+    const RIEMANN: bool = false;
+    #[inline(always)]
+    fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64 {
+        if s < 0.0 {
+            // η² = 0.01 h̄² (the reference fixes η from the initial h_max, SCHEME.md §14 item 9;
+            // here it follows the pair's own h so it keeps its meaning as h grows).
+            let eta2 = 0.01 * h_bar * h_bar;
+            -self.alpha * c_bar * h_bar * s / ((r2 + eta2) * rho_bar)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Lax–Friedrichs flux (Ata & Soulaimani 2005), on every pair.
+#[derive(Clone, Copy, Debug)]
+pub struct LaxFriedrichs;
+
+impl StabilisationTerm for LaxFriedrichs {
+    const RIEMANN: bool = false;
+    #[inline(always)]
+    fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64 {
+        let eta2 = 0.01 * h_bar * h_bar;
+        -c_bar * s / (rho_bar * (r2 + eta2).sqrt())
+    }
+}
+
+/// Toro's two-shock approximate Riemann solver (called "Balsara" in the reference file names).
+#[derive(Clone, Copy, Debug)]
+pub struct TwoShockRiemann;
+
+impl StabilisationTerm for TwoShockRiemann {
+    const RIEMANN: bool = true;
+    #[inline(always)]
+    fn pi(&self, _: f64, _: f64, _: f64, _: f64, _: f64) -> f64 {
+        0.0
+    }
+}
+
+/// Star-region depth of the two-shock approximation for left/right depths and normal velocities.
+///
+/// Left is the neighbour `j`, right the particle `i`, the normal points from `j` to `i`
+/// (SCHEME.md §4.6, with the run's own `g`: the reference hard-codes 9.806).
+#[inline(always)]
+pub fn two_shock_depth(g: f64, d_l: f64, d_r: f64, u_l: f64, u_r: f64) -> f64 {
+    if d_l <= 0.0 || d_r <= 0.0 {
+        return 0.0;
+    }
+    let c_l = (g * d_l).sqrt();
+    let c_r = (g * d_r).sqrt();
+    let guess = 0.5 * (c_l + c_r) + 0.25 * (u_l - u_r);
+    if guess <= 0.0 {
+        return 0.0; // the two rarefactions open a dry gap
+    }
+    let d0 = guess * guess / g;
+    let g_l = (0.5 * g * (d0 + d_l) / (d0 * d_l)).sqrt();
+    let g_r = (0.5 * g * (d0 + d_r) / (d0 * d_r)).sqrt();
+    ((g_l * d_l + g_r * d_r + u_l - u_r) / (g_l + g_r)).max(0.0)
+}
+
+/// The combination of parts a scene asked for, as plain data (what [`crate::Solver::new`] matches on).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelChoice {
+    /// Stabilisation option.
+    pub stabilisation: Stabilisation,
+    /// MUSCL reconstruction on/off.
+    pub muscl: bool,
+    /// Bed from bottom particles (`false`: flat bed, no bed code).
+    pub bed: bool,
+    /// Manning friction on/off.
+    pub friction: bool,
+}
+
+impl ModelChoice {
+    /// A short tag naming the model, stored in checkpoints so a checkpoint is never resumed
+    /// under a different model.
+    pub fn tag(&self, dim: usize) -> String {
+        let stab = match self.stabilisation {
+            Stabilisation::ArtificialViscosity { .. } => "av",
+            Stabilisation::LaxFriedrichs => "lf",
+            Stabilisation::TwoShockRiemann => "riemann",
+        };
+        format!(
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}",
+            self.muscl as u8, self.bed as u8, self.friction as u8
+        )
+    }
+}

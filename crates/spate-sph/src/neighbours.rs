@@ -1,0 +1,291 @@
+//! Neighbour search: a uniform cell grid plus a short list of "large-h" particles, and
+//! per-particle neighbour lists sorted by index.
+//!
+//! Cells are sized from a high order statistic of `h`, not from the maximum: a few near-dry
+//! particles whose `h` has grown 30–200× (SCHEME.md pitfall 2) are kept on a separate list
+//! that every query scans, so they no longer inflate the cells of everyone else. Each
+//! particle's list is sorted by neighbour index, so sums over it have one fixed order whatever
+//! the grid or the thread count — the property bit-identical resume and thread-count
+//! independence rest on.
+
+use crate::state::Vector;
+use rayon::prelude::*;
+
+/// How many particles at most are treated as "large-h" instead of sizing the cells.
+const MAX_LARGE: usize = 48;
+/// Upper bound on the number of cells relative to the number of particles.
+const MAX_CELLS_PER_PARTICLE: usize = 4;
+
+/// A uniform grid of square cells over the particles' bounding box.
+pub struct CellGrid<const D: usize> {
+    origin: Vector<D>,
+    cell: f64,
+    dims: [usize; D],
+    /// `start[c]..start[c+1]` indexes `order` for cell `c`.
+    start: Vec<u32>,
+    /// Particle indices sorted by cell (stable: increasing index within a cell).
+    order: Vec<u32>,
+}
+
+impl<const D: usize> CellGrid<D> {
+    /// Build a grid of cells of side (at least) `cell` over the points `x`.
+    pub fn build(x: &[Vector<D>], cell: f64) -> Self {
+        let mut lo = Vector::<D>::repeat(f64::INFINITY);
+        let mut hi = Vector::<D>::repeat(f64::NEG_INFINITY);
+        for p in x {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        if x.is_empty() {
+            lo = Vector::<D>::zeros();
+            hi = Vector::<D>::zeros();
+        }
+        let mut cell = if cell.is_finite() && cell > 0.0 { cell } else { 1.0 };
+        let max_cells = MAX_CELLS_PER_PARTICLE * x.len() + 64;
+        let mut dims = [1usize; D];
+        loop {
+            let mut total = 1usize;
+            for d in 0..D {
+                let n = ((hi[d] - lo[d]) / cell).floor() as usize + 1;
+                dims[d] = n;
+                total = total.saturating_mul(n);
+            }
+            if total <= max_cells {
+                break;
+            }
+            cell *= 1.5;
+        }
+        let ncell: usize = dims.iter().product();
+        let cell_of: Vec<u32> = x
+            .iter()
+            .map(|p| Self::linear(&dims, &Self::coords(&lo, cell, &dims, p)) as u32)
+            .collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cell_of {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; x.len()];
+        for (i, &c) in cell_of.iter().enumerate() {
+            order[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        CellGrid {
+            origin: lo,
+            cell,
+            dims,
+            start,
+            order,
+        }
+    }
+
+    /// The cell side actually used (may exceed the requested one to bound the cell count).
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    fn coords(lo: &Vector<D>, cell: f64, dims: &[usize; D], p: &Vector<D>) -> [usize; D] {
+        let mut c = [0usize; D];
+        for d in 0..D {
+            let k = ((p[d] - lo[d]) / cell).floor();
+            c[d] = if k <= 0.0 {
+                0
+            } else {
+                (k as usize).min(dims[d] - 1)
+            };
+        }
+        c
+    }
+
+    fn linear(dims: &[usize; D], c: &[usize; D]) -> usize {
+        let mut idx = 0;
+        for d in (0..D).rev() {
+            idx = idx * dims[d] + c[d];
+        }
+        idx
+    }
+
+    /// Call `f(j)` for every particle in the cells within `radius` of `p` (a superset of the
+    /// particles within `radius`).
+    pub fn for_each_candidate(&self, p: &Vector<D>, radius: f64, mut f: impl FnMut(usize)) {
+        let reach = (radius / self.cell).ceil().max(1.0);
+        let mut lo = [0usize; D];
+        let mut hi = [0usize; D];
+        for d in 0..D {
+            let k = ((p[d] - self.origin[d]) / self.cell).floor();
+            let a = k - reach;
+            let b = k + reach;
+            let max = (self.dims[d] - 1) as f64;
+            if b < 0.0 || a > max {
+                return;
+            }
+            lo[d] = a.max(0.0) as usize;
+            hi[d] = b.min(max) as usize;
+        }
+        let mut c = lo;
+        loop {
+            let l = Self::linear(&self.dims, &c);
+            for &j in &self.order[self.start[l] as usize..self.start[l + 1] as usize] {
+                f(j as usize);
+            }
+            // odometer over the D-dimensional box lo..=hi
+            let mut d = 0;
+            loop {
+                if d == D {
+                    return;
+                }
+                if c[d] < hi[d] {
+                    c[d] += 1;
+                    break;
+                }
+                c[d] = lo[d];
+                d += 1;
+            }
+        }
+    }
+}
+
+/// Per-particle neighbour lists in compressed rows, each row sorted by neighbour index.
+#[derive(Default)]
+pub struct NeighbourLists {
+    offsets: Vec<u32>,
+    indices: Vec<u32>,
+    /// The search radius factor of each particle when the lists were built: the lists hold every
+    /// pair with `r < 2·max(reach_i, reach_j)`.
+    reach: Vec<f64>,
+}
+
+impl NeighbourLists {
+    /// Build lists holding every pair `i ≠ j` with `r_ij < 2·max(reach_i, reach_j)`.
+    ///
+    /// `reach` is a smoothing length with a margin (e.g. `1.2·h`) so that the lists stay valid
+    /// while `h` changes within it during the depth iteration.
+    pub fn build<const D: usize>(x: &[Vector<D>], reach: &[f64]) -> Self {
+        let n = x.len();
+        if n == 0 {
+            return NeighbourLists {
+                offsets: vec![0],
+                indices: Vec::new(),
+                reach: Vec::new(),
+            };
+        }
+        // Cell side from a high order statistic of the reach, so that at most MAX_LARGE
+        // particles are "large" (scanned by everyone) instead of inflating every cell.
+        let k_large = MAX_LARGE.min(n / 50);
+        let mut sorted: Vec<f64> = reach.to_vec();
+        let pivot = n - 1 - k_large;
+        let (_, typical, _) = sorted.select_nth_unstable_by(pivot, |a, b| a.total_cmp(b));
+        let grid = CellGrid::build(x, 2.0 * *typical);
+        let cell = grid.cell();
+        let large: Vec<u32> = (0..n)
+            .filter(|&j| 2.0 * reach[j] > cell)
+            .map(|j| j as u32)
+            .collect();
+        let rows: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let xi = &x[i];
+                let ri = reach[i];
+                let mut row = Vec::with_capacity(48);
+                let mut test = |j: usize| {
+                    if j != i {
+                        let lim = 2.0 * ri.max(reach[j]);
+                        if (xi - x[j]).norm_squared() < lim * lim {
+                            row.push(j as u32);
+                        }
+                    }
+                };
+                grid.for_each_candidate(xi, 2.0 * ri, &mut test);
+                for &j in &large {
+                    test(j as usize);
+                }
+                row.sort_unstable();
+                row.dedup();
+                row
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0u32);
+        let mut total = 0u32;
+        for r in &rows {
+            total += r.len() as u32;
+            offsets.push(total);
+        }
+        let mut indices = Vec::with_capacity(total as usize);
+        for r in rows {
+            indices.extend_from_slice(&r);
+        }
+        NeighbourLists {
+            offsets,
+            indices,
+            reach: reach.to_vec(),
+        }
+    }
+
+    /// The neighbours of particle `i`, sorted by index.
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Number of particles the lists were built for.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Whether the lists are empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether smoothing lengths `h` are still covered: every `h_i ≤ reach_i`.
+    pub fn covers(&self, h: &[f64]) -> bool {
+        h.len() == self.reach.len() && h.iter().zip(&self.reach).all(|(a, b)| a <= b)
+    }
+
+    /// Total number of stored pairs (diagnostics).
+    pub fn pair_count(&self) -> usize {
+        self.indices.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_match_brute_force_with_one_huge_particle() {
+        let mut x = Vec::new();
+        let mut reach = Vec::new();
+        for i in 0..30 {
+            for j in 0..20 {
+                x.push(Vector::<2>::new(i as f64 * 0.1 + 0.013 * j as f64, j as f64 * 0.1));
+                reach.push(0.12);
+            }
+        }
+        reach[17] = 1.5; // a near-dry particle with a huge h
+        reach[300] = 0.6;
+        let lists = NeighbourLists::build(&x, &reach);
+        for i in 0..x.len() {
+            let want: Vec<u32> = (0..x.len())
+                .filter(|&j| {
+                    j != i && (x[i] - x[j]).norm() < 2.0 * reach[i].max(reach[j])
+                })
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(lists.of(i), &want[..], "row {i}");
+        }
+    }
+
+    #[test]
+    fn one_dimensional_lists() {
+        let x: Vec<Vector<1>> = (0..100).map(|i| Vector::<1>::new(i as f64)).collect();
+        let reach = vec![1.2; 100];
+        let lists = NeighbourLists::build(&x, &reach);
+        assert_eq!(lists.of(0), &[1, 2]);
+        assert_eq!(lists.of(50), &[48, 49, 51, 52]);
+    }
+}

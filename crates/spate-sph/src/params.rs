@@ -1,0 +1,58 @@
+//! Run constants of a scene, fixed for the whole run (never part of the time-dependent state).
+
+use serde::{Deserialize, Serialize};
+
+/// Which stabilisation term the momentum equation carries (SWE-SPHysics option 1, 2 or 3).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Stabilisation {
+    /// Monaghan artificial viscosity with coefficient `alpha`, active on approaching pairs only.
+    ArtificialViscosity {
+        /// The viscosity coefficient α (2.0 in every seed case).
+        alpha: f64,
+    },
+    /// Lax–Friedrichs flux (Ata & Soulaimani), on approaching and receding pairs.
+    LaxFriedrichs,
+    /// Toro's two-shock approximate Riemann solver for the pair pressure.
+    TwoShockRiemann,
+}
+
+/// Constants of a run: physics, numerics and the output schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// Gravity (m/s²).
+    pub g: f64,
+    /// Conventional water density ρw (kg/m³); `ρ = ρw·d`.
+    pub rho_w: f64,
+    /// Stabilisation option.
+    pub stabilisation: Stabilisation,
+    /// MUSCL reconstruction with the minmod limiter in the stabilisation term.
+    pub muscl: bool,
+    /// Newton–Raphson relative tolerance on `|ρ − Σ m W|/ρ`.
+    pub nr_tolerance: f64,
+    /// Newton–Raphson iteration cap.
+    pub nr_max_iterations: u32,
+    /// Run the Newton–Raphson solve every this many steps (1 = every step); other steps use the predictor.
+    pub nr_every_steps: u32,
+    /// Variable time step from the Courant condition (`true`) or the fixed `dt_max` (`false`).
+    pub variable_dt: bool,
+    /// Maximum (or fixed) time step (s).
+    pub dt_max: f64,
+    /// Courant number.
+    pub courant: f64,
+    /// Floor under which a collapsing time step is a numerical failure (s).
+    pub dt_min: f64,
+    /// Output interval (s); outputs at exact times `k·interval`.
+    pub output_interval: f64,
+    /// Simulated end time (s).
+    pub end_time: f64,
+    /// Manning coefficient of a flat bed (bottom particles carry their own otherwise).
+    pub flat_manning: f64,
+    /// Minimum depth in the Manning friction term (m).
+    pub friction_min_depth: f64,
+    /// A particle whose `h` exceeds `h_cap_factor · h0` is removed (near-dry blow-up).
+    pub h_cap_factor: f64,
+    /// Lower corner of the box outside which particles are removed.
+    pub domain_min: Vec<f64>,
+    /// Upper corner of the box outside which particles are removed.
+    pub domain_max: Vec<f64>,
+}

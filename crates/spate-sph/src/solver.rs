@@ -1,0 +1,857 @@
+//! The run-time solver: one generic step, monomorphised per model and picked once.
+
+use crate::kernel::{dw_dr, w, w0};
+use crate::model::{
+    two_shock_depth, ArtificialViscosity, LaxFriedrichs, ModelChoice, StabilisationTerm,
+    TwoShockRiemann,
+};
+use crate::neighbours::{CellGrid, NeighbourLists};
+use crate::params::{Params, Stabilisation};
+use crate::state::{Matrix, RemovalCause, State, Vector};
+use rayon::prelude::*;
+use thiserror::Error;
+
+/// Margin on `h` kept in the neighbour lists, so the depth iteration can grow `h` by this
+/// factor without a rebuild.
+const REACH_MARGIN: f64 = 1.25;
+/// Squared distance below which two particles count as coincident (no gradient term).
+const COINCIDENT: f64 = 1e-24;
+
+/// A numerical failure that stops the run (the last good checkpoint stays valid).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum NumericalError {
+    /// A particle got a non-finite position, velocity, depth or smoothing length.
+    #[error("particle {id} at {position:?} has a non-finite {field} at t = {time} s (step {step})")]
+    NonFinite {
+        /// Particle id.
+        id: u64,
+        /// Its position.
+        position: Vec<f64>,
+        /// Which field.
+        field: &'static str,
+        /// Simulated time.
+        time: f64,
+        /// Step number.
+        step: u64,
+    },
+    /// The time step collapsed below the floor `dt_min`.
+    #[error("time step {dt:e} s fell below the floor {dt_min:e} s at t = {time} s (step {step}); fastest particle {id} at {position:?}")]
+    DtCollapse {
+        /// The time step.
+        dt: f64,
+        /// The floor.
+        dt_min: f64,
+        /// Simulated time.
+        time: f64,
+        /// Step number.
+        step: u64,
+        /// Particle limiting the step.
+        id: u64,
+        /// Its position.
+        position: Vec<f64>,
+    },
+    /// No fluid particle is left in the run.
+    #[error("no fluid particle is left at t = {time} s (step {step})")]
+    NoParticles {
+        /// Simulated time.
+        time: f64,
+        /// Step number.
+        step: u64,
+    },
+}
+
+/// What one step did (for progress events and diagnostics).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepReport {
+    /// The time step taken.
+    pub dt: f64,
+    /// Whether this step ran the Newton–Raphson depth solve.
+    pub newton_raphson: bool,
+    /// Largest number of Newton–Raphson iterations a particle needed.
+    pub nr_max_iterations: u32,
+    /// Particles whose depth solve did not reach the tolerance within the cap.
+    pub nr_not_converged: u32,
+    /// Particles removed this step.
+    pub removed: u32,
+    /// `Some(k)` when the step ended exactly on output time `k·interval`.
+    pub output: Option<u64>,
+    /// Whether the end time was reached.
+    pub finished: bool,
+}
+
+type StepFn<const D: usize> =
+    fn(&mut Scratch<D>, &Params, &mut State<D>) -> Result<StepReport, NumericalError>;
+
+/// Caches that are derived from the state and never need checkpointing.
+struct Scratch<const D: usize> {
+    /// Neighbour lists for the current positions (valid for the current `h`).
+    lists: Option<NeighbourLists>,
+    /// Grid over the bottom particles (fixed for the run).
+    bed_grid: Option<CellGrid<D>>,
+    /// Largest bottom-particle smoothing length.
+    bed_h_max: f64,
+}
+
+/// The solver of one run: its constants and the step chosen for its model.
+pub struct Solver<const D: usize> {
+    params: Params,
+    model: ModelChoice,
+    step_fn: StepFn<D>,
+    init_fn: fn(&mut Scratch<D>, &Params, &mut State<D>),
+    scratch: Scratch<D>,
+}
+
+macro_rules! pick {
+    ($stab:ty, $m:expr, $b:expr, $f:expr) => {
+        match ($m, $b, $f) {
+            (false, false, false) => (
+                step_impl::<D, $stab, false, false, false> as StepFn<D>,
+                init_impl::<D, $stab, false, false, false> as fn(&mut Scratch<D>, &Params, &mut State<D>),
+            ),
+            (false, false, true) => (
+                step_impl::<D, $stab, false, false, true> as StepFn<D>,
+                init_impl::<D, $stab, false, false, true> as _,
+            ),
+            (false, true, false) => (
+                step_impl::<D, $stab, false, true, false> as StepFn<D>,
+                init_impl::<D, $stab, false, true, false> as _,
+            ),
+            (false, true, true) => (
+                step_impl::<D, $stab, false, true, true> as StepFn<D>,
+                init_impl::<D, $stab, false, true, true> as _,
+            ),
+            (true, false, false) => (
+                step_impl::<D, $stab, true, false, false> as StepFn<D>,
+                init_impl::<D, $stab, true, false, false> as _,
+            ),
+            (true, false, true) => (
+                step_impl::<D, $stab, true, false, true> as StepFn<D>,
+                init_impl::<D, $stab, true, false, true> as _,
+            ),
+            (true, true, false) => (
+                step_impl::<D, $stab, true, true, false> as StepFn<D>,
+                init_impl::<D, $stab, true, true, false> as _,
+            ),
+            (true, true, true) => (
+                step_impl::<D, $stab, true, true, true> as StepFn<D>,
+                init_impl::<D, $stab, true, true, true> as _,
+            ),
+        }
+    };
+}
+
+impl<const D: usize> Solver<D> {
+    /// Assemble the solver for a model. The bed part is on exactly when the state carries
+    /// bottom particles; friction is on when `friction` is set.
+    pub fn new(params: Params, friction: bool, state: &State<D>) -> Self {
+        let model = ModelChoice {
+            stabilisation: params.stabilisation,
+            muscl: params.muscl,
+            bed: state.bottom.is_some(),
+            friction,
+        };
+        let (step_fn, init_fn) = match params.stabilisation {
+            Stabilisation::ArtificialViscosity { .. } => {
+                pick!(ArtificialViscosity, model.muscl, model.bed, model.friction)
+            }
+            Stabilisation::LaxFriedrichs => {
+                pick!(LaxFriedrichs, model.muscl, model.bed, model.friction)
+            }
+            Stabilisation::TwoShockRiemann => {
+                pick!(TwoShockRiemann, model.muscl, model.bed, model.friction)
+            }
+        };
+        let (bed_grid, bed_h_max) = match &state.bottom {
+            Some(b) => {
+                let hmax = b.h.iter().cloned().fold(0.0, f64::max);
+                (Some(CellGrid::build(&b.x, 2.0 * hmax)), hmax)
+            }
+            None => (None, 0.0),
+        };
+        Solver {
+            params,
+            model,
+            step_fn,
+            init_fn,
+            scratch: Scratch {
+                lists: None,
+                bed_grid,
+                bed_h_max,
+            },
+        }
+    }
+
+    /// The run constants.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The model this solver runs.
+    pub fn model(&self) -> ModelChoice {
+        self.model
+    }
+
+    /// Bring a freshly built state to a consistent `t = 0`: bed at the particles, depth by
+    /// summation (Newton–Raphson), Ω and MUSCL gradients.
+    pub fn initialise(&mut self, state: &mut State<D>) {
+        (self.init_fn)(&mut self.scratch, &self.params, state)
+    }
+
+    /// Advance one step; the step is cut to land exactly on the next output time or the end.
+    pub fn step(&mut self, state: &mut State<D>) -> Result<StepReport, NumericalError> {
+        (self.step_fn)(&mut self.scratch, &self.params, state)
+    }
+
+    /// The time of output `k` (exact `k·interval`, never an accumulated sum).
+    pub fn output_time(&self, k: u64) -> f64 {
+        k as f64 * self.params.output_interval
+    }
+}
+
+/// `β_i = 1/Ω_i = Dρ_i/α_i`, guarded for an isolated particle (α = 0 ⇒ Ω taken as 1).
+#[inline(always)]
+fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
+    if alpha > 1e-12 * rho {
+        D as f64 * rho / alpha
+    } else {
+        1.0
+    }
+}
+
+/// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`.
+#[inline(always)]
+fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
+    if D == 1 {
+        h0 * rho0 / rho
+    } else {
+        h0 * (rho0 / rho).sqrt()
+    }
+}
+
+/// One component of the MUSCL-limited velocity (or depth) jump `q_R − q_L` (SCHEME.md §4.3).
+#[inline(always)]
+fn limited_jump(delta: f64, grad_i_dot_r: f64, grad_j_dot_r: f64) -> f64 {
+    if delta.abs() <= 1e-5 {
+        return 0.0;
+    }
+    let phi = |r: f64| r.clamp(0.0, 1.0);
+    delta * (1.0 - 0.5 * (phi(grad_i_dot_r / delta) + phi(grad_j_dot_r / delta)))
+}
+
+/// The time step from the Courant condition, and the particle that limits it.
+fn courant_dt<const D: usize>(p: &Params, st: &State<D>, bed_h_min: f64) -> (f64, usize) {
+    let f = &st.fluid;
+    let (lim, idx) = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let c = (p.g * f.rho[i] / p.rho_w).sqrt();
+            let h = if bed_h_min > 0.0 {
+                f.h[i].min(bed_h_min)
+            } else {
+                f.h[i]
+            };
+            (h / (f.v[i].norm() + c), i)
+        })
+        .reduce(
+            || (f64::INFINITY, usize::MAX),
+            |a, b| if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a },
+        );
+    (p.courant * lim, idx)
+}
+
+fn position_vec<const D: usize>(x: &Vector<D>) -> Vec<f64> {
+    x.iter().copied().collect()
+}
+
+fn init_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED: bool, const FRIC: bool>(
+    sc: &mut Scratch<D>,
+    p: &Params,
+    st: &mut State<D>,
+) {
+    let n = st.fluid.len();
+    st.fluid.alpha.resize(n, 0.0);
+    if BED {
+        interpolate_bed(sc, st);
+    }
+    let rho_start = st.fluid.rho.clone();
+    let _ = density_solve::<D>(sc, p, st, &rho_start, true);
+    finish_density::<D, S, MUSCL>(sc, p, st);
+    st.initial_mass = st.total_mass();
+}
+
+#[allow(clippy::too_many_lines)]
+fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED: bool, const FRIC: bool>(
+    sc: &mut Scratch<D>,
+    p: &Params,
+    st: &mut State<D>,
+) -> Result<StepReport, NumericalError> {
+    if st.fluid.is_empty() {
+        return Err(NumericalError::NoParticles {
+            time: st.time,
+            step: st.step,
+        });
+    }
+    let stab: S = stabilisation_value::<S>(p);
+    // ---- 1. time step, cut to the next output time or the end time -------------------
+    let bed_h_min = if BED {
+        st.bottom
+            .as_ref()
+            .map(|b| b.h.iter().cloned().fold(f64::INFINITY, f64::min))
+            .unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let (cfl_dt, limiter) = courant_dt(p, st, bed_h_min);
+    let mut dt = if p.variable_dt { cfl_dt.min(p.dt_max) } else { p.dt_max };
+    let t_out = st.next_output as f64 * p.output_interval;
+    let target = t_out.min(p.end_time);
+    let mut hits_target = false;
+    if st.time + dt >= target || target - (st.time + dt) < 1e-3 * dt {
+        dt = target - st.time;
+        hits_target = true;
+    }
+    if !(dt >= p.dt_min) {
+        let li = limiter.min(st.fluid.len() - 1);
+        return Err(NumericalError::DtCollapse {
+            dt,
+            dt_min: p.dt_min,
+            time: st.time,
+            step: st.step,
+            id: st.fluid.id[li],
+            position: position_vec(&st.fluid.x[li]),
+        });
+    }
+
+    // ---- 2. accelerations and continuity rate at level n -----------------------------
+    if !sc.lists.as_ref().is_some_and(|l| l.len() == st.fluid.len() && l.covers(&st.fluid.h)) {
+        let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
+        sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
+    }
+    let lists = sc.lists.as_ref().expect("lists were just built");
+    let f = &st.fluid;
+    let g = p.g;
+    let rw = p.rho_w;
+    let rates: Vec<(Vector<D>, f64, f64)> = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let xi = f.x[i];
+            let vi = f.v[i];
+            let hi = f.h[i];
+            let rhoi = f.rho[i];
+            let di = rhoi / rw;
+            let ci = (g * di).sqrt();
+            let bi = beta::<D>(rhoi, f.alpha[i]);
+            let mut acc = Vector::<D>::zeros();
+            let mut ar = 0.0;
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let rv = xi - f.x[j];
+                let r2 = rv.norm_squared();
+                if r2 < COINCIDENT {
+                    continue;
+                }
+                let hj = f.h[j];
+                let r = r2.sqrt();
+                let in_i = r < 2.0 * hi;
+                let in_j = r < 2.0 * hj;
+                if !in_i && !in_j {
+                    continue;
+                }
+                let gi = if in_i { rv * (dw_dr::<D>(r, hi) / r) } else { Vector::<D>::zeros() };
+                let gj = if in_j { rv * (dw_dr::<D>(r, hj) / r) } else { Vector::<D>::zeros() };
+                let vj = f.v[j];
+                let rhoj = f.rho[j];
+                let dj = rhoj / rw;
+                let bj = beta::<D>(rhoj, f.alpha[j]);
+                let mj = f.mass[j];
+                // velocity jump v_R − v_L (R = i, L = j), MUSCL-limited when on
+                let mut jump = vi - vj;
+                if MUSCL {
+                    for c in 0..D {
+                        jump[c] = limited_jump(
+                            jump[c],
+                            f.grad_v[i].column(c).dot(&rv),
+                            f.grad_v[j].column(c).dot(&rv),
+                        );
+                    }
+                }
+                if S::RIEMANN {
+                    let n = rv / r;
+                    let (mut d_l, mut d_r) = (dj, di);
+                    if MUSCL {
+                        let dd = di - dj;
+                        if dd.abs() > 1e-5 {
+                            let phi = |x: f64| x.clamp(0.0, 1.0);
+                            d_l = dj + 0.5 * phi(f.grad_d[j].dot(&rv) / dd) * dd;
+                            d_r = di - 0.5 * phi(f.grad_d[i].dot(&rv) / dd) * dd;
+                        }
+                    }
+                    // reconstructed states about the pair's mean velocity
+                    let mean = 0.5 * (vi + vj);
+                    let u_r = (mean + 0.5 * jump).dot(&n);
+                    let u_l = (mean - 0.5 * jump).dot(&n);
+                    let ds = two_shock_depth(g, d_l, d_r, u_l, u_r);
+                    let pstar = 0.5 * g * rw * ds * ds;
+                    acc -= mj * pstar * (gi * (bi / (rhoi * rhoi)) + gj * (bj / (rhoj * rhoj)));
+                } else {
+                    let cj = (g * dj).sqrt();
+                    let c_bar = (ci + vi.norm()).max(cj + vj.norm());
+                    let h_bar = 0.5 * (hi + hj);
+                    let rho_bar = 0.5 * rw * (di + dj);
+                    let pi = stab.pi(rv.dot(&jump), r2, c_bar, h_bar, rho_bar);
+                    acc -= mj
+                        * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
+                }
+                ar += (mj / rhoj) * (vi - vj).dot(&gi);
+            }
+            // friction coefficient k with S_f = k·v (applied semi-implicitly in the kick)
+            let k = if FRIC {
+                let n = if BED { f.manning[i] } else { p.flat_manning };
+                let dd = di.max(p.friction_min_depth);
+                g * n * n * vi.norm() / dd.powf(4.0 / 3.0)
+            } else {
+                0.0
+            };
+            if BED {
+                // slope source S_bed = [(g + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b (SCHEME.md §5.3)
+                let gb = f.bed_grad[i];
+                let hv = f.bed_hess[i] * vi;
+                let s = (g + vi.dot(&hv) + acc.dot(&gb)) / (1.0 + gb.norm_squared());
+                acc -= gb * s;
+            }
+            (acc, ar, k)
+        })
+        .collect();
+
+    // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
+    let kick = 0.5 * (dt + st.dt_prev);
+    {
+        let fl = &mut st.fluid;
+        for (i, (a, _, k)) in rates.iter().enumerate() {
+            if FRIC {
+                // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
+                let vh = (fl.v_half[i] + a * kick) / (1.0 + kick * k);
+                fl.v_half[i] = vh;
+                fl.v[i] = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
+            } else {
+                let vh = fl.v_half[i] + a * kick;
+                fl.v_half[i] = vh;
+                fl.v[i] = vh + a * (0.5 * dt);
+            }
+            fl.x[i] += fl.v_half[i] * dt;
+        }
+    }
+    let ar: Vec<f64> = rates.iter().map(|r| r.1).collect();
+    drop(rates);
+
+    // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
+    let mut rho_pred: Vec<f64> = (0..st.fluid.len())
+        .map(|i| st.fluid.rho[i] * (dt * ar[i]).exp())
+        .collect();
+    let mut keep = vec![true; st.fluid.len()];
+    let mut removed = 0u32;
+    for i in 0..st.fluid.len() {
+        let x = &st.fluid.x[i];
+        let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
+        let cause = if outside {
+            Some(RemovalCause::LeftDomain)
+        } else if h_of_rho::<D>(st.fluid.h0[i], st.fluid.rho0[i], rho_pred[i])
+            > p.h_cap_factor * st.fluid.h0[i]
+        {
+            Some(RemovalCause::HCap)
+        } else {
+            None
+        };
+        if let Some(c) = cause {
+            keep[i] = false;
+            st.ledger.record(c, st.fluid.mass[i]);
+            removed += 1;
+        }
+    }
+    if removed > 0 {
+        st.fluid.retain(&keep);
+        retain_vec(&mut rho_pred, &keep);
+    }
+    if BED {
+        let lost = interpolate_bed(sc, st);
+        if !lost.is_empty() {
+            let mut keep = vec![true; st.fluid.len()];
+            for &i in &lost {
+                keep[i] = false;
+                st.ledger.record(RemovalCause::NoBedSupport, st.fluid.mass[i]);
+            }
+            removed += lost.len() as u32;
+            st.fluid.retain(&keep);
+            retain_vec(&mut rho_pred, &keep);
+        }
+    }
+    if st.fluid.is_empty() {
+        return Err(NumericalError::NoParticles {
+            time: st.time + dt,
+            step: st.step + 1,
+        });
+    }
+
+    // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
+    let nr = st.step % u64::from(p.nr_every_steps.max(1)) == 0;
+    sc.lists = None;
+    let (nr_max, nr_fail) = density_solve::<D>(sc, p, st, &rho_pred, nr);
+    finish_density::<D, S, MUSCL>(sc, p, st);
+
+    // ---- 6. time, counters, checks ---------------------------------------------------
+    st.step += 1;
+    st.dt_prev = dt;
+    let mut report = StepReport {
+        dt,
+        newton_raphson: nr,
+        nr_max_iterations: nr_max,
+        nr_not_converged: nr_fail,
+        removed,
+        output: None,
+        finished: false,
+    };
+    if hits_target {
+        st.time = target;
+        if target == t_out {
+            report.output = Some(st.next_output);
+            st.next_output += 1;
+        }
+        if target >= p.end_time {
+            report.finished = true;
+        }
+    } else {
+        st.time += dt;
+    }
+    check_finite(st)?;
+    Ok(report)
+}
+
+fn stabilisation_value<S: StabilisationTerm>(p: &Params) -> S {
+    // The concrete type was chosen from `p.stabilisation`; rebuild its value from it.
+    let any: Box<dyn std::any::Any> = match p.stabilisation {
+        Stabilisation::ArtificialViscosity { alpha } => Box::new(ArtificialViscosity { alpha }),
+        Stabilisation::LaxFriedrichs => Box::new(LaxFriedrichs),
+        Stabilisation::TwoShockRiemann => Box::new(TwoShockRiemann),
+    };
+    *any
+        .downcast::<S>()
+        .expect("the step was monomorphised for the scene's stabilisation")
+}
+
+fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
+/// Per-particle depth solve from the starting densities `rho_start`: Newton–Raphson when
+/// `nr`, otherwise the predictor is final. Returns the largest iteration count and the number
+/// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
+fn density_solve<const D: usize>(
+    sc: &mut Scratch<D>,
+    p: &Params,
+    st: &mut State<D>,
+    rho_start: &[f64],
+    nr: bool,
+) -> (u32, u32) {
+    let f = &st.fluid;
+    let h_start: Vec<f64> = (0..f.len())
+        .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho_start[i]))
+        .collect();
+    if !nr {
+        let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+        sc.lists = Some(NeighbourLists::build(&f.x, &reach));
+        st.fluid.rho.copy_from_slice(rho_start);
+        st.fluid.h = h_start;
+        return (0, 0);
+    }
+    let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+    loop {
+        let lists = NeighbourLists::build(&f.x, &reach);
+        let dim = D as f64;
+        let results: Vec<(f64, f64, u32, bool)> = (0..f.len())
+            .into_par_iter()
+            .map(|i| {
+                let xi = f.x[i];
+                let (m, h0, rho0) = (f.mass[i], f.h0[i], f.rho0[i]);
+                let mut rho = rho_start[i];
+                let mut h = h_of_rho::<D>(h0, rho0, rho);
+                let mut fixed_point = false;
+                let mut converged = false;
+                let mut iters = 0;
+                while iters <= p.nr_max_iterations {
+                    iters += 1;
+                    let mut s = m * w0::<D>(h);
+                    let mut alpha = 0.0;
+                    for &j in lists.of(i) {
+                        let j = j as usize;
+                        let r = (xi - f.x[j]).norm();
+                        if r < 2.0 * h {
+                            s += f.mass[j] * w::<D>(r, h);
+                            alpha -= f.mass[j] * r * dw_dr::<D>(r, h);
+                        }
+                    }
+                    let res = rho - s;
+                    converged = res.abs() < p.nr_tolerance * rho;
+                    if !fixed_point {
+                        let next = rho * (1.0 - dim * res / (dim * res + alpha));
+                        if next > 0.0 && next.is_finite() {
+                            rho = next;
+                            h = h_of_rho::<D>(h0, rho0, rho);
+                        } else {
+                            fixed_point = true;
+                        }
+                    }
+                    if fixed_point {
+                        // safeguard of the reference: fixed-point iteration with h ≥ h0
+                        rho = s;
+                        h = h_of_rho::<D>(h0, rho0, rho).max(h0);
+                    }
+                    if converged {
+                        break;
+                    }
+                }
+                (rho, h, iters, converged)
+            })
+            .collect();
+        let hs: Vec<f64> = results.iter().map(|r| r.1).collect();
+        if lists.covers(&hs) {
+            let mut nmax = 0;
+            let mut fails = 0;
+            for (i, (rho, h, it, ok)) in results.into_iter().enumerate() {
+                st.fluid.rho[i] = rho;
+                st.fluid.h[i] = h;
+                nmax = nmax.max(it);
+                fails += u32::from(!ok);
+            }
+            sc.lists = Some(lists);
+            return (nmax, fails);
+        }
+        // some h grew past the lists' reach: widen and redo from the same start (deterministic)
+        for (r, h) in reach.iter_mut().zip(&hs) {
+            *r = r.max(h * REACH_MARGIN);
+        }
+    }
+}
+
+/// After the depth is final: α (Ω), and the MUSCL gradients (with the kernel-gradient
+/// correction matrix) the next step's stabilisation uses.
+fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
+    sc: &mut Scratch<D>,
+    p: &Params,
+    st: &mut State<D>,
+) {
+    let lists = sc.lists.as_ref().expect("density solve leaves lists");
+    let f = &st.fluid;
+    let rw = p.rho_w;
+    type Grads<const D: usize> = (Matrix<D>, Vector<D>);
+    let out: Vec<(f64, Grads<D>)> = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let xi = f.x[i];
+            let h = f.h[i];
+            let mut alpha = 0.0;
+            let mut m = Matrix::<D>::zeros();
+            let mut gv = Matrix::<D>::zeros();
+            let mut gd = Vector::<D>::zeros();
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let rv = xi - f.x[j];
+                let r = rv.norm();
+                if r < 2.0 * h {
+                    let dw = dw_dr::<D>(r, h);
+                    alpha -= f.mass[j] * r * dw;
+                    if MUSCL && r * r >= COINCIDENT {
+                        let vj = f.mass[j] / f.rho[j];
+                        let grad = rv * (dw / r);
+                        m += (grad * vj) * (-rv).transpose();
+                        let dv = f.v[j] - f.v[i];
+                        gv += (grad * vj) * dv.transpose();
+                        if S::RIEMANN {
+                            gd += grad * (vj * (f.rho[j] - f.rho[i]) / rw);
+                        }
+                    }
+                }
+            }
+            if MUSCL {
+                if let Some(l) = correction(&m) {
+                    gv = l * gv;
+                    gd = l * gd;
+                }
+            }
+            (alpha, (gv, gd))
+        })
+        .collect();
+    let fl = &mut st.fluid;
+    fl.alpha.clear();
+    if MUSCL {
+        fl.grad_v.clear();
+        fl.grad_d.clear();
+    }
+    for (a, (gv, gd)) in out {
+        fl.alpha.push(a);
+        if MUSCL {
+            fl.grad_v.push(gv);
+            if S::RIEMANN {
+                fl.grad_d.push(gd);
+            }
+        }
+    }
+}
+
+/// Kernel-gradient correction `L = M⁻¹`, or `None` (identity) when `|det M| ≤ 1e-6`.
+fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
+    let mut inv = Matrix::<D>::zeros();
+    match D {
+        1 => {
+            let det = m[(0, 0)];
+            if det.abs() <= 1e-6 {
+                return None;
+            }
+            inv[(0, 0)] = 1.0 / det;
+        }
+        2 => {
+            let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+            if det.abs() <= 1e-6 {
+                return None;
+            }
+            inv[(0, 0)] = m[(1, 1)] / det;
+            inv[(1, 1)] = m[(0, 0)] / det;
+            inv[(0, 1)] = -m[(0, 1)] / det;
+            inv[(1, 0)] = -m[(1, 0)] / det;
+        }
+        _ => unreachable!("D is 1 or 2"),
+    }
+    Some(inv)
+}
+
+/// Shepard bed elevation, Manning n, corrected bed gradient and Hessian at every fluid
+/// particle (SCHEME.md §5.2). Returns the particles no bottom particle reaches.
+fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<usize> {
+    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed_grid.as_ref()) else {
+        return Vec::new();
+    };
+    let f = &st.fluid;
+    let reach = 2.0 * sc.bed_h_max;
+    let dplus2 = (D + 2) as f64;
+    let res: Vec<Option<(f64, f64, Vector<D>, Matrix<D>)>> = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let xi = f.x[i];
+            let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
+            let mut m = Matrix::<D>::zeros();
+            grid.for_each_candidate(&xi, reach, |k| {
+                let rv = xi - bot.x[k];
+                let r = rv.norm();
+                let hk = bot.h[k];
+                if r < 2.0 * hk {
+                    let vw = bot.area[k] * w::<D>(r, hk);
+                    s0 += vw;
+                    sb += bot.elevation[k] * vw;
+                    sn += bot.manning[k] * vw;
+                    if r * r >= COINCIDENT {
+                        let grad = rv * (bot.area[k] * dw_dr::<D>(r, hk) / r);
+                        m += grad * (-rv).transpose();
+                    }
+                }
+            });
+            if s0 <= 0.0 {
+                return None;
+            }
+            let b = sb / s0;
+            let l = correction(&m).unwrap_or_else(Matrix::<D>::identity);
+            let mut gb = Vector::<D>::zeros();
+            let mut hess = Matrix::<D>::zeros();
+            grid.for_each_candidate(&xi, reach, |k| {
+                let rv = xi - bot.x[k];
+                let r2 = rv.norm_squared();
+                let hk = bot.h[k];
+                if r2 < 4.0 * hk * hk && r2 >= COINCIDENT {
+                    let r = r2.sqrt();
+                    let lg = l * (rv * (dw_dr::<D>(r, hk) / r));
+                    let db = bot.elevation[k] - b;
+                    gb += lg * (bot.area[k] * db);
+                    let eta2 = 0.01 * hk * hk;
+                    let fk = -db * rv.dot(&lg) / (r2 + eta2);
+                    hess += (rv * rv.transpose() * (dplus2 / (r2 + eta2))
+                        - Matrix::<D>::identity())
+                        * (bot.area[k] * fk);
+                }
+            });
+            Some((b, sn / s0, gb, hess))
+        })
+        .collect();
+    let mut lost = Vec::new();
+    let fl = &mut st.fluid;
+    let n = fl.len();
+    fl.bed.resize(n, 0.0);
+    fl.manning.resize(n, 0.0);
+    fl.bed_grad.resize(n, Vector::<D>::zeros());
+    fl.bed_hess.resize(n, Matrix::<D>::zeros());
+    for (i, r) in res.into_iter().enumerate() {
+        match r {
+            Some((b, nm, gb, hs)) => {
+                fl.bed[i] = b;
+                fl.manning[i] = nm;
+                fl.bed_grad[i] = gb;
+                fl.bed_hess[i] = hs;
+            }
+            None => lost.push(i),
+        }
+    }
+    lost
+}
+
+fn check_finite<const D: usize>(st: &State<D>) -> Result<(), NumericalError> {
+    let f = &st.fluid;
+    let bad = (0..f.len()).into_par_iter().find_first(|&i| {
+        !(f.rho[i].is_finite()
+            && f.h[i].is_finite()
+            && f.x[i].iter().all(|c| c.is_finite())
+            && f.v[i].iter().all(|c| c.is_finite()))
+    });
+    if let Some(i) = bad {
+        let field = if !f.rho[i].is_finite() {
+            "depth"
+        } else if !f.h[i].is_finite() {
+            "smoothing length"
+        } else if !f.x[i].iter().all(|c| c.is_finite()) {
+            "position"
+        } else {
+            "velocity"
+        };
+        return Err(NumericalError::NonFinite {
+            id: f.id[i],
+            position: position_vec(&f.x[i]),
+            field,
+            time: st.time,
+            step: st.step,
+        });
+    }
+    Ok(())
+}
+
+/// Shepard-interpolated bed elevation of `bottom` at arbitrary points (`None` where no bottom
+/// particle reaches). Used to turn an initial free surface into depth.
+pub fn bed_elevation_at<const D: usize>(
+    bottom: &crate::state::BottomParticles<D>,
+    points: &[Vector<D>],
+) -> Vec<Option<f64>> {
+    let hmax = bottom.h.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::build(&bottom.x, 2.0 * hmax);
+    points
+        .par_iter()
+        .map(|xi| {
+            let (mut s0, mut sb) = (0.0, 0.0);
+            grid.for_each_candidate(xi, 2.0 * hmax, |k| {
+                let r = (xi - bottom.x[k]).norm();
+                let vw = bottom.area[k] * w::<D>(r, bottom.h[k]);
+                s0 += vw;
+                sb += bottom.elevation[k] * vw;
+            });
+            (s0 > 0.0).then(|| sb / s0)
+        })
+        .collect()
+}

@@ -76,6 +76,39 @@
 //! when the directory holds no checkpoint files at all; when files exist but none loads, it
 //! returns [`CheckpointError::NoneLoadable`] listing every file and its reason.
 
+//!
+//! # Example
+//!
+//! ```
+//! use spate_checkpoint::{CheckpointMeta, CheckpointStore, Expect, DEFAULT_KEEP};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! # let tmp = tempfile::tempdir()?;
+//! let store = CheckpointStore::new(tmp.path().join("checkpoints"), DEFAULT_KEEP);
+//! let meta = CheckpointMeta {
+//!     solver_version: "0.1.0".into(),
+//!     scene_hash: [0x2a; 32],
+//!     model_tag: "1d/av".into(),
+//!     step: 10,
+//!     time: 0.5,
+//! };
+//! let saved = store.save(&meta, &vec![1.0f64, 2.0])?;
+//! assert!(saved.path.ends_with("ckpt-000000000010.spck"));
+//!
+//! let expect = Expect::new([0x2a; 32], "1d/av");
+//! match store.load_latest::<Vec<f64>>(&expect)? {
+//!     None => println!("no checkpoint: new run"),
+//!     Some(loaded) => {
+//!         for w in &loaded.warnings {
+//!             eprintln!("warning: {w}"); // the caller logs fallbacks
+//!         }
+//!         assert_eq!(loaded.value, vec![1.0, 2.0]);
+//!         assert_eq!(loaded.meta.step, 10);
+//!     }
+//! }
+//! # Ok(())
+//! # }
+//! ```
+
 #![deny(missing_docs)]
 
 pub mod codec;
@@ -194,6 +227,25 @@ pub struct CheckpointInfo {
     pub payload_crc: u32,
     /// Size of the file in bytes.
     pub file_len: u64,
+}
+
+impl std::fmt::Display for CheckpointInfo {
+    /// A short multi-line summary for humans (`spate checkpoint inspect`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{}", self.path.display())?;
+        writeln!(f, "  format version  {}", self.format_version)?;
+        writeln!(f, "  codec           {} ({})", self.codec, self.codec_name)?;
+        writeln!(f, "  solver version  {}", self.meta.solver_version)?;
+        writeln!(f, "  model           {}", self.meta.model_tag)?;
+        writeln!(f, "  scene hash      {}", error::hex(&self.meta.scene_hash))?;
+        writeln!(f, "  step            {}", self.meta.step)?;
+        writeln!(f, "  time            {}", self.meta.time)?;
+        write!(
+            f,
+            "  size            {} bytes (header {}, payload {}, payload CRC-32 {:08x})",
+            self.file_len, self.header_len, self.payload_len, self.payload_crc
+        )
+    }
 }
 
 /// The file name of the checkpoint of `step`: `ckpt-<step, 12 digits>.spck`.
@@ -360,12 +412,17 @@ impl CheckpointStore {
             if e.path == just_saved {
                 continue;
             }
-            fs::remove_file(&e.path).map_err(|source| CheckpointError::Rotate {
-                saved: just_saved.to_path_buf(),
-                path: e.path.clone(),
-                source,
-            })?;
-            removed.push(e.path);
+            match remove_if_present(&e.path) {
+                Ok(true) => removed.push(e.path),
+                Ok(false) => {}
+                Err(source) => {
+                    return Err(CheckpointError::Rotate {
+                        saved: just_saved.to_path_buf(),
+                        path: e.path,
+                        source,
+                    })
+                }
+            }
         }
         if !removed.is_empty() {
             sync_dir(&self.dir)?;
@@ -443,9 +500,11 @@ impl CheckpointStore {
     pub fn remove_after(&self, step: u64) -> Result<Vec<PathBuf>, CheckpointError> {
         let mut removed = Vec::new();
         for e in self.list()?.into_iter().filter(|e| e.step > step) {
-            fs::remove_file(&e.path)
-                .map_err(|err| CheckpointError::io("remove checkpoint", &e.path, err))?;
-            removed.push(e.path);
+            if remove_if_present(&e.path)
+                .map_err(|err| CheckpointError::io("remove checkpoint", &e.path, err))?
+            {
+                removed.push(e.path);
+            }
         }
         if !removed.is_empty() {
             sync_dir(&self.dir)?;
@@ -496,6 +555,16 @@ impl CheckpointStore {
         expect: &Expect,
     ) -> Result<Loaded<T>, CheckpointError> {
         load_path(path, expect)
+    }
+}
+
+/// Removes a file; `Ok(false)` when it was already gone (another thread of this process
+/// rotated it first: the goal is reached, so that is not an error).
+fn remove_if_present(path: &Path) -> io::Result<bool> {
+    match fs::remove_file(path) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e),
     }
 }
 

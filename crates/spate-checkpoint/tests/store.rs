@@ -531,3 +531,44 @@ fn unencodable_value_is_an_encode_error_and_leaves_no_file() {
         .collect();
     assert_eq!(names, vec!["ckpt-000000000001.spck".to_string()]);
 }
+
+#[test]
+fn concurrent_saves_from_threads_rotate_cleanly() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let store = CheckpointStore::new(dir.path(), 2);
+    std::thread::scope(|s| {
+        for t in 0..4u64 {
+            let store = &store;
+            s.spawn(move || {
+                for i in 0..10u64 {
+                    let step = i * 4 + t + 1;
+                    store.save(&meta(step), &state(step, 50)).expect("save");
+                }
+            });
+        }
+    });
+    // Rotation may briefly keep more under contention, never fewer, and never a bad file.
+    let entries = store.list().expect("list");
+    assert!(entries.len() >= 2, "{entries:?}");
+    assert_eq!(entries.last().map(|e| e.step), Some(40));
+    for e in &entries {
+        verify(&e.path).expect("every remaining file is intact");
+    }
+    let loaded = load(&store).expect("load").expect("some");
+    assert_eq!(loaded.value, state(40, 50));
+}
+
+#[test]
+fn inspect_prints_a_summary() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let store = store_with(dir.path(), &[77]);
+    let text = inspect(&store.path_for(77)).expect("inspect").to_string();
+    for needle in [
+        "format version  1",
+        "model           2d/av",
+        "step            77",
+        "bincode 2.0.1",
+    ] {
+        assert!(text.contains(needle), "{needle:?} not in\n{text}");
+    }
+}

@@ -54,14 +54,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let expect = Expect::new([1; 32], "2d/bench");
     println!("checkpoint directory: {}", store.dir().display());
     println!(
-        "{:>9} {:>9} {:>12} {:>12} {:>12} {:>12} {:>12}",
-        "particles", "MB", "save ms", "save MB/s", "encode MB/s", "load ms", "load MB/s"
+        "{:>9} {:>7} {:>9} {:>10} {:>9} {:>10} {:>12} {:>12}",
+        "particles",
+        "MB",
+        "save ms",
+        "save MB/s",
+        "load ms",
+        "load MB/s",
+        "encode MB/s",
+        "decode MB/s"
     );
     for n in [10_000usize, 100_000, 1_000_000] {
         let state = particles(n);
         let mut saves = Vec::new();
         let mut loads = Vec::new();
         let mut encodes = Vec::new();
+        let mut decodes = Vec::new();
         let mut bytes = 0;
         let mut mem: Vec<u8> = Vec::with_capacity(n * 128 + 1024);
         for r in 0..repeats {
@@ -79,6 +87,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map_err(|e| format!("encode: {e:?}"))?;
             encodes.push(t.elapsed());
             std::hint::black_box(&mem);
+            let t = Instant::now();
+            let back: Particles =
+                spate_checkpoint::codec::decode_exact(spate_checkpoint::codec::CODEC_ID, &mem)?;
+            decodes.push(t.elapsed());
+            std::hint::black_box(&back);
 
             step += 1;
             let t = Instant::now();
@@ -95,18 +108,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 return Err("round trip mismatch".into());
             }
         }
-        let (s, l, e) = (median(saves), median(loads), median(encodes));
+        let (s, l) = (median(saves), median(loads));
+        let (e, d) = (median(encodes), median(decodes));
         println!(
-            "{:>9} {:>9.1} {:>12.1} {:>12.0} {:>12.0} {:>12.1} {:>12.0}",
+            "{:>9} {:>7.1} {:>9.1} {:>10.0} {:>9.1} {:>10.0} {:>12.0} {:>12.0}",
             n,
             bytes as f64 / 1e6,
             s.as_secs_f64() * 1e3,
             mbps(bytes, s),
-            mbps(bytes, e),
             l.as_secs_f64() * 1e3,
             mbps(bytes, l),
+            mbps(bytes, e),
+            mbps(bytes, d),
         );
     }
-    println!("(medians of {repeats} runs; save = durable: fsync file + rename + fsync directory)");
+    println!(
+        "(medians of {repeats} runs; save = durable: fsync file + rename + fsync directory; \
+         load = read + CRC + decode from the page cache; encode/decode = codec alone, in memory)"
+    );
     Ok(())
 }

@@ -47,8 +47,9 @@ fn list_failures(dir: &Path, failures: &[(PathBuf, CheckpointError)]) -> String 
          remove or move the files away to start a new run):",
         dir.display()
     );
-    for (path, err) in failures {
-        let _ = write!(s, "\n  - {}: {err}", path.display());
+    // Every per-file error names its file, so each line is just the error.
+    for (_, err) in failures {
+        let _ = write!(s, "\n  - {err}");
     }
     s
 }
@@ -99,13 +100,14 @@ pub enum CheckpointError {
 
     /// The file is shorter than its header says (an interrupted copy or write).
     #[error(
-        "checkpoint {} is truncated: it has {actual} bytes but {what} needs {expected}",
+        "checkpoint {} is truncated: it is {actual} bytes long but {expected} are needed for \
+         {what} (an interrupted write or copy)",
         path.display()
     )]
     Truncated {
         /// The file.
         path: PathBuf,
-        /// What part was cut off ("the preamble", "its header", "header + payload").
+        /// What part was cut off ("the preamble", "its header", "its header and payload").
         what: &'static str,
         /// Bytes required.
         expected: u64,

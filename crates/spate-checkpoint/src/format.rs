@@ -148,7 +148,7 @@ pub(crate) fn read_header<R: Read>(
         }
         return Err(CheckpointError::Truncated {
             path: path.to_path_buf(),
-            what: "the 16-byte preamble",
+            what: "the preamble",
             expected: PREAMBLE_LEN as u64,
             actual: file_len,
         });

@@ -632,7 +632,7 @@ fn check_length(path: &Path, h: &format::Header, file_len: u64) -> Result<(), Ch
     if file_len < expected {
         return Err(CheckpointError::Truncated {
             path: path.to_path_buf(),
-            what: "header + payload",
+            what: "its header and payload",
             expected,
             actual: file_len,
         });

@@ -25,14 +25,14 @@ pub mod dambreak;
 mod error;
 pub mod lake;
 pub mod norms;
-// pub mod radial;
+pub mod radial;
 pub mod thacker;
 
 pub use dambreak::{Ritter, Stoker};
 pub use error::ExactError;
 pub use lake::{LakeAtRest1D, LakeAtRest2D};
 pub use norms::{depth_errors_1d, depth_errors_2d, ErrorNorms};
-// pub use radial::{RadialDamBreak, RadialProfile, RadialSolution};
+pub use radial::{RadialDamBreak, RadialProfile, RadialSolution};
 pub use thacker::ThackerPlanar;
 
 /// Gravitational acceleration used by Spate (m/s²). The solutions take `g` as a parameter;

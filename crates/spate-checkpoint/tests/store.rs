@@ -572,3 +572,42 @@ fn inspect_prints_a_summary() {
         assert!(text.contains(needle), "{needle:?} not in\n{text}");
     }
 }
+
+#[test]
+#[cfg(unix)]
+fn every_single_bit_flip_and_every_truncation_is_damage() {
+    use std::os::unix::fs::FileExt;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let store = CheckpointStore::new(dir.path(), 3);
+    store.save(&meta(1), &state(1, 4)).expect("save");
+    let path = store.path_for(1);
+    let good = fs::read(&path).expect("read");
+    let expect = expect();
+    // Edit in place (pwrite, shrinking set_len): rewriting the file from scratch each time
+    // would make ext4 flush on every close and take seconds.
+    let file = fs::OpenOptions::new()
+        .write(true)
+        .open(&path)
+        .expect("open");
+    for bit in 0..good.len() * 8 {
+        let (i, mask) = (bit / 8, 1u8 << (bit % 8));
+        file.write_all_at(&[good[i] ^ mask], i as u64)
+            .expect("flip");
+        match load_path::<State>(&path, &expect) {
+            Ok(_) => panic!("flip of bit {bit} went unnoticed"),
+            Err(e) => assert!(e.is_damage(), "bit {bit}: {e}"),
+        }
+        file.write_all_at(&good[i..=i], i as u64).expect("restore");
+    }
+    load_path::<State>(&path, &expect).expect("restored file loads");
+    for len in (0..good.len()).rev() {
+        file.set_len(len as u64).expect("truncate");
+        match load_path::<State>(&path, &expect) {
+            Ok(_) => panic!("truncation to {len} bytes went unnoticed"),
+            Err(e) => assert!(
+                matches!(e, CheckpointError::Truncated { .. }),
+                "len {len}: {e}"
+            ),
+        }
+    }
+}

@@ -20,7 +20,7 @@
 //!   bracketed (safeguarded) Newton iteration to ≈ 1e-15 relative.
 //!
 //! Sampling conventions: for `t ≤ 0` the initial data are returned (the point `x = x0` belongs
-//! to the left state); exactly on the shock (`ξ = s`) the downstream state is returned; on dry
+//! to the deeper side); exactly on the shock (`ξ = s`) the downstream state is returned; on dry
 //! bed the velocity is 0.
 
 use crate::error::{finite, non_negative, positive, ExactError};

@@ -18,7 +18,22 @@
 //!
 //! The sampler traits [`Exact1D`] and [`Exact2D`] give every solution a uniform interface, and
 //! [`norms`] turns a set of sample points into L1 / L2 / L∞ error norms with documented
-//! definitions (see [`norms::ErrorNorms`]).
+//! definitions (see [`norms::ErrorNorms`]). [`AlongX`] lifts a 1-D solution to 2-D (a dam
+//! break in a channel along `x`).
+//!
+//! ```
+//! use spate_exact::{depth_errors_1d, Exact1D, Stoker, G_SPATE};
+//!
+//! let stoker = Stoker::new(G_SPATE, 10.0, 5.0, 1000.0).unwrap();
+//! assert!((stoker.middle_depth() - 7.2692).abs() < 5e-5);
+//! // Compare (x, depth) samples of a run against it at t = 50 s.
+//! let samples: Vec<(f64, f64)> = (0..200)
+//!     .map(|i| 10.0 * i as f64)
+//!     .map(|x| (x, stoker.depth(x, 50.0) * 1.01))
+//!     .collect();
+//! let err = depth_errors_1d(&stoker, 50.0, &samples);
+//! assert!((err.rel_l1 - 0.01).abs() < 1e-12);
+//! ```
 #![warn(missing_docs)]
 
 pub mod dambreak;
@@ -28,11 +43,13 @@ pub mod norms;
 pub mod radial;
 pub mod thacker;
 
-pub use dambreak::{Ritter, Stoker};
+pub use dambreak::{DamBreak, Ritter, Stoker};
 pub use error::ExactError;
 pub use lake::{LakeAtRest1D, LakeAtRest2D};
-pub use norms::{depth_errors_1d, depth_errors_2d, ErrorNorms};
-pub use radial::{RadialDamBreak, RadialProfile, RadialSolution};
+pub use norms::{
+    depth_errors_1d, depth_errors_2d, velocity_errors_1d, velocity_errors_2d, ErrorNorms,
+};
+pub use radial::{Geometry, Limiter, RadialDamBreak, RadialProfile, RadialSolution};
 pub use thacker::ThackerPlanar;
 
 /// Gravitational acceleration used by Spate (m/s²). The solutions take `g` as a parameter;
@@ -79,5 +96,39 @@ pub trait Exact2D {
     /// Free-surface elevation `η = d + b` in metres.
     fn surface(&self, x: f64, y: f64, t: f64) -> f64 {
         self.depth(x, y, t) + self.bed(x, y)
+    }
+}
+
+/// A 1-D solution seen as a 2-D one that is uniform in `y`: `depth(x, y, t) = S.depth(x, t)`,
+/// `velocity = [S.velocity(x, t), 0]`, `bed(x, y) = S.bed(x)`. Used to compare 2-D runs of
+/// channel dam breaks (SCHEME.md §13.1/§13.2) with Stoker / Ritter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlongX<S>(pub S);
+
+impl<S: Exact1D> Exact2D for AlongX<S> {
+    fn depth(&self, x: f64, _y: f64, t: f64) -> f64 {
+        self.0.depth(x, t)
+    }
+    fn velocity(&self, x: f64, _y: f64, t: f64) -> [f64; 2] {
+        [self.0.velocity(x, t), 0.0]
+    }
+    fn bed(&self, x: f64, _y: f64) -> f64 {
+        self.0.bed(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn along_x_lifts_1d_solutions() {
+        let r = Ritter::new(G_SPATE, 10.0, 0.0).unwrap();
+        let r2 = AlongX(r.clone());
+        for &y in &[-5.0, 0.0, 3.0] {
+            assert_eq!(r2.depth(12.0, y, 2.0), r.depth(12.0, 2.0));
+            assert_eq!(r2.velocity(12.0, y, 2.0), [r.velocity(12.0, 2.0), 0.0]);
+            assert_eq!(r2.surface(12.0, y, 2.0), r.depth(12.0, 2.0));
+        }
     }
 }

@@ -961,6 +961,96 @@ mod tests {
         assert_eq!(Exact1D::depth(&sol, 60.0, 3.0), h3);
     }
 
+    /// Independent discretisation of the *non-conservative* radial form quoted in the brief,
+    /// `U_t + F(U)_r = −(hu/r, hu²/r)`: first-order HLL on the planar flux, pointwise source at
+    /// the cell midpoints, Heun in time. Returns cell-midpoint depths at `t`.
+    fn source_form_reference(cfg: &RadialDamBreak, t_end: f64) -> Vec<f64> {
+        let n = cfg.cells;
+        let dr = cfg.r_max / n as f64;
+        let r: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dr).collect();
+        let init = RadialDamBreak {
+            geometry: Geometry::Cylindrical,
+            ..cfg.clone()
+        };
+        let grid = Grid::new(cfg.r_max, n, Geometry::Cylindrical);
+        let mut h = init.initial_state(&grid);
+        let mut q = vec![0.0; n];
+        let rhs = |h: &[f64], q: &[f64], dh: &mut [f64], dq: &mut [f64]| -> f64 {
+            let u: Vec<f64> = (0..n)
+                .map(|i| if h[i] > cfg.h_dry { q[i] / h[i] } else { 0.0 })
+                .collect();
+            let mut fh = vec![0.0; n + 1];
+            let mut fq = vec![0.0; n + 1];
+            let mut smax = 0.0f64;
+            for j in 0..=n {
+                let (hl, ul) = if j == 0 {
+                    (h[0], -u[0])
+                } else {
+                    (h[j - 1], u[j - 1])
+                };
+                let (hr, ur) = if j == n { (hl, ul) } else { (h[j], u[j]) };
+                let (a, b, s) = hll(cfg.g, cfg.h_dry, hl, ul, hr, ur);
+                fh[j] = a;
+                fq[j] = b;
+                smax = smax.max(s);
+            }
+            for i in 0..n {
+                dh[i] = -(fh[i + 1] - fh[i]) / dr - h[i] * u[i] / r[i];
+                dq[i] = -(fq[i + 1] - fq[i]) / dr - h[i] * u[i] * u[i] / r[i];
+            }
+            smax
+        };
+        let (mut dh, mut dq) = (vec![0.0; n], vec![0.0; n]);
+        let (mut dh2, mut dq2) = (vec![0.0; n], vec![0.0; n]);
+        let mut t = 0.0;
+        while t < t_end {
+            let smax = rhs(&h, &q, &mut dh, &mut dq);
+            let dt = (0.4 * dr / smax).min(t_end - t);
+            let h1: Vec<f64> = (0..n).map(|i| (h[i] + dt * dh[i]).max(0.0)).collect();
+            let q1: Vec<f64> = (0..n).map(|i| q[i] + dt * dq[i]).collect();
+            rhs(&h1, &q1, &mut dh2, &mut dq2);
+            for i in 0..n {
+                h[i] = (0.5 * (h[i] + h1[i] + dt * dh2[i])).max(0.0);
+                q[i] = 0.5 * (q[i] + q1[i] + dt * dq2[i]);
+                if h[i] < cfg.h_dry {
+                    q[i] = 0.0;
+                }
+            }
+            t += dt;
+        }
+        h
+    }
+
+    /// The r-weighted conservative scheme and the independent source-form scheme converge to
+    /// the same solution: their difference (relative L1 over r ≥ 10 m) shrinks under
+    /// refinement and is small on the finer grid.
+    #[test]
+    fn radial_agrees_with_independent_source_form_discretisation() {
+        for &h_out in &[1.0, 0.0] {
+            let mut diffs = Vec::new();
+            for &n in &[800usize, 1600] {
+                let cfg = RadialDamBreak::new(G, 100.0, 10.0, h_out, 400.0, n).unwrap();
+                let t = 12.0; // after the rarefaction reflected from the axis
+                let ours = cfg.solve(&[t]).unwrap();
+                let alt = source_form_reference(&cfg, t);
+                let p = &ours.profiles[0];
+                let e = ErrorNorms::from_pairs(
+                    p.r.iter()
+                        .zip(p.h.iter().zip(&alt))
+                        .filter(|(r, _)| **r >= 10.0)
+                        .map(|(_, (&a, &b))| (b, a)),
+                );
+                diffs.push(e.rel_l1);
+            }
+            eprintln!(
+                "h_out {h_out}: source-form vs conservative rel L1 at N = 800, 1600: {diffs:?}"
+            );
+            // Measured (N = 800, 1600, 3200, 6400): wet 7.5e-3, 4.7e-3, 2.9e-3, 1.8e-3; dry
+            // 1.18e-2, 7.7e-3, 4.8e-3, 3.0e-3 (the first-order scheme converges like N^-0.7).
+            assert!(diffs[0] / diffs[1] > 1.3 && diffs[1] < 1e-2, "{diffs:?}");
+        }
+    }
+
     /// The accuracy figure quoted in the docs: relative L1 difference between N = 4000 and
     /// N = 8000 (and 2000/4000) for the two documented configurations. Heavy in debug builds:
     /// `cargo test --release -p spate-exact -- --ignored radial_accuracy`.

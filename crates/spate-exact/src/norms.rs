@@ -13,6 +13,8 @@
 //! | `rel_l2` | relative L2 `√(Σ (d_i − e_i)² / Σ e_i²)` |
 //! | `bias` | mean signed error `(1/N) Σ (d_i − e_i)` |
 //!
+//! [`velocity_errors_2d`] uses the same definitions with the Euclidean vector error.
+//!
 //! The sums are unweighted (every sample counts once, whatever area it represents); for
 //! particle data sample at particle positions or on a regular grid. With `N = 0` every norm is
 //! NaN (so an empty comparison can never pass a `< tol` check). If the exact values are all 0
@@ -116,12 +118,10 @@ pub fn depth_errors_2d<S: Exact2D + ?Sized>(
     ErrorNorms::from_pairs(samples.iter().map(|&([x, y], d)| (d, exact.depth(x, y, t))))
 }
 
-/// Velocity error norms of 2-D samples `([x_i, y_i], [u_i, v_i])` at time `t`: the "error" of a
-/// sample is the Euclidean norm `|v_i − v_exact|` and the "exact value" its speed `|v_exact|`,
-/// i.e. the pairs fed to [`ErrorNorms::from_pairs`] are `(|v_i − v_e|, 0)` for the absolute
-/// norms… — precisely: `l1 = (1/N) Σ |v_i − v_e|`, `l2 = √((1/N) Σ |v_i − v_e|²)`,
-/// `linf = max |v_i − v_e|`, `rel_l1 = Σ |v_i − v_e| / Σ |v_e|`,
-/// `rel_l2 = √(Σ |v_i − v_e|² / Σ |v_e|²)`, `bias = (1/N) Σ (|v_i| − |v_e|)`.
+/// Velocity error norms of 2-D samples `([x_i, y_i], [u_i, v_i])` at time `t`, using the
+/// Euclidean error `e_i = |v_i − v_e(x_i, y_i, t)|` and the exact speed `s_i = |v_e|`:
+/// `l1 = (1/N) Σ e_i`, `l2 = √((1/N) Σ e_i²)`, `linf = max e_i`, `rel_l1 = Σ e_i / Σ s_i`,
+/// `rel_l2 = √(Σ e_i² / Σ s_i²)`, `bias = (1/N) Σ (|v_i| − s_i)` (speed bias).
 pub fn velocity_errors_2d<S: Exact2D + ?Sized>(
     exact: &S,
     t: f64,

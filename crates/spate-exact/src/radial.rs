@@ -57,7 +57,7 @@
 //! t = 10 s, window ±250 m): rel L1 1.3e-3 / 7.0e-4 (wet), 1.1e-3 / 5.6e-4 (dry).
 //!
 //! Cost: `N = 8000`, `r_max = 2000 m`, 30 s of a 10 m column ≈ 4000–5200 steps, ≈ 2 s on one
-//! core in release (≈ 5× that at the workspace's test opt-level 1); cost grows like `N² t`.
+//! core in release; cost grows like `N² t`.
 //!
 //! Known limitation: like most finite-volume schemes the thin dry front lags the exact
 //! `2√(g h_in)` front: in planar mode at Δx = 0.25 m and t = 10 s the `h = 1 cm` contour is

@@ -93,7 +93,10 @@ fn cell_centres_like_reference() {
 }
 
 /// Pseudo-random particle cloud in [0, 10] × [0, 6] with varied h (one very large).
-fn cloud() -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+/// x, y, h, volume, field.
+type Cloud = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn cloud() -> Cloud {
     let mut s: u64 = 12345;
     let mut rnd = || {
         s ^= s << 13;

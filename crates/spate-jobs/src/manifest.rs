@@ -504,6 +504,35 @@ impl Manifest {
         Ok(self.attempts.len() - 1)
     }
 
+    /// Gives up on a job whose worker is gone without a record (its runner died, Slurm lost
+    /// it): the open attempt is closed with `reason` and the job goes back to `queued` (or to
+    /// `cancelled` if a cancel was asked, or `failed` at the attempt cap). Returns the new state.
+    pub fn abandon_attempt(&mut self, reason: &str) -> Result<JobState, JobsError> {
+        self.close_open_attempt(None, None, format!("lost: {reason}"));
+        self.runner = None;
+        let (to, why) = if self.cancel_requested {
+            (
+                JobState::Cancelled,
+                format!("cancelled by the user; {reason}"),
+            )
+        } else if self.counted_attempts() >= self.max_attempts as usize {
+            (
+                JobState::Failed,
+                format!(
+                    "{reason}; attempt cap reached (--max-attempts {})",
+                    self.max_attempts
+                ),
+            )
+        } else {
+            (JobState::Queued, format!("requeued: {reason}"))
+        };
+        if self.state == to {
+            return Ok(to);
+        }
+        self.transition(to, Some(why))?;
+        Ok(to)
+    }
+
     fn close_open_attempt(&mut self, exit_code: Option<i32>, signal: Option<i32>, reason: String) {
         let progress = self.progress;
         if let Some(i) = self.open_attempt() {

@@ -1,0 +1,11 @@
+//! One module per subcommand.
+
+pub mod cancel;
+pub mod list;
+pub mod logs;
+pub mod resume;
+pub mod run;
+pub mod serve;
+pub mod show;
+pub mod submit;
+pub mod watch;

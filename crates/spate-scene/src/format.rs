@@ -280,6 +280,7 @@ pub struct BedBlock {
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum FluidRegion {
     /// 1-D block from `from` to `to`, surface and velocity linear between the ends.
+    #[serde(rename = "block_1d")]
     Block1d {
         /// Start (m).
         from: f64,
@@ -294,6 +295,7 @@ pub enum FluidRegion {
     },
     /// 2-D rectangle with surface and velocity bilinear between the four corners
     /// (order south-west, south-east, north-west, north-east, as in the guide).
+    #[serde(rename = "block_2d")]
     Block2d {
         /// South-west corner.
         origin: [f64; 2],

@@ -273,8 +273,31 @@ fn init_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
     if BED {
         interpolate_bed(sc, st);
     }
-    let rho_start = st.fluid.rho.clone();
-    let _ = density_solve::<D>(sc, p, st, &rho_start, true);
+    // Anchor the h–ρ relation on the summation at h0: ρ0 = ρ = Σ m W(h0), h = h0. Interior
+    // particles read their nominal depth (masses were set for that); particles at a shoreline
+    // or a dry front read a truncated sum, and anchoring there keeps their h at h0 instead of
+    // shrinking it (a near-dry particle whose nominal depth is far below what its
+    // neighbours' kernels give would otherwise get a tiny h and a tiny time step).
+    let reach: Vec<f64> = st.fluid.h0.iter().map(|h| h * REACH_MARGIN).collect();
+    let lists = NeighbourLists::build(&st.fluid.x, &reach);
+    let f = &st.fluid;
+    let sums: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let h = f.h0[i];
+            let mut s = f.mass[i] * w0::<D>(h);
+            for &j in lists.of(i) {
+                let r = (f.x[i] - f.x[j as usize]).norm();
+                s += f.mass[j as usize] * w::<D>(r, h);
+            }
+            s
+        })
+        .collect();
+    st.fluid.rho0.copy_from_slice(&sums);
+    st.fluid.rho.copy_from_slice(&sums);
+    let h0 = st.fluid.h0.clone();
+    st.fluid.h.copy_from_slice(&h0);
+    sc.lists = Some(lists);
     finish_density::<D, S, MUSCL>(sc, p, st);
     st.initial_mass = st.total_mass();
 }

@@ -27,7 +27,7 @@ pub use csv::{read_columns, read_frame, read_index, FrameWriter, IndexEntry};
 pub use error::{OutputError, Result};
 pub use gauges::{read_gauges, Gauge, GaugeResume, GaugeSample, GaugeSeries, GaugeWriter};
 pub use grid::{read_dsaa, shepard_grid, write_dsaa, GridSpec, ShepardInput, DRY_VALUE};
-pub use sphysics::{e16_8, fortran_e, write_part, PartOptions, PartWriter};
+pub use sphysics::{e16_8, fortran_e, write_grd_set, write_part, PartOptions, PartWriter};
 pub use vtk::{read_pvd, write_vtu, VtuEncoding, VtuOptions, VtuSeries};
 
 /// One named per-particle field (a column of a frame file).

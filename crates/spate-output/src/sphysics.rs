@@ -80,6 +80,28 @@ pub fn grd_file_name(kind: char, k: u64) -> String {
     format!("GRD_{kind}{k:04}")
 }
 
+/// Writes the three reference grid files `GRD_dNNNN`, `GRD_uNNNN`, `GRD_vNNNN` (number `k`,
+/// 1-based like the PART files) into `dir` as Surfer DSAA text grids.
+pub fn write_grd_set(
+    dir: impl AsRef<Path>,
+    k: u64,
+    depth: &crate::Grid2,
+    u: &crate::Grid2,
+    v: &crate::Grid2,
+) -> Result<[PathBuf; 3]> {
+    let dir = dir.as_ref();
+    ensure_dir(dir)?;
+    let paths = [
+        dir.join(grd_file_name('d', k)),
+        dir.join(grd_file_name('u', k)),
+        dir.join(grd_file_name('v', k)),
+    ];
+    for (p, g) in paths.iter().zip([depth, u, v]) {
+        crate::write_dsaa(p, g)?;
+    }
+    Ok(paths)
+}
+
 /// Options for PART files.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PartOptions {

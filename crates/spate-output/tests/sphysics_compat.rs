@@ -151,3 +151,25 @@ fn file_names() {
     assert_eq!(part_file_name(10000), "PART_10000");
     assert_eq!(grd_file_name('d', 12), "GRD_d0012");
 }
+
+#[test]
+fn grd_set_names_and_content() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = spate_output::Grid2 {
+        x0: 0.5,
+        y0: 0.5,
+        dx: 1.0,
+        dy: 1.0,
+        nx: 2,
+        ny: 1,
+        values: vec![1.0, spate_output::DRY_VALUE],
+    };
+    let paths = spate_output::write_grd_set(dir.path(), 3, &g, &g, &g).unwrap();
+    assert!(
+        paths[0].ends_with("GRD_d0003")
+            && paths[1].ends_with("GRD_u0003")
+            && paths[2].ends_with("GRD_v0003")
+    );
+    let text = fs::read_to_string(&paths[1]).unwrap();
+    assert_eq!(text, "DSAA\n2 1\n0.5 1.5\n0.5 0.5\n1.0 1.0\n1.0 -9999.0\n");
+}

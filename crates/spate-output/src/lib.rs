@@ -23,7 +23,7 @@ pub mod plot;
 pub mod sphysics;
 pub mod vtk;
 
-pub use csv::{read_columns, read_frame, read_index, FrameWriter, IndexEntry};
+pub use csv::{read_columns, read_frame, read_index, write_frame_csv, FrameWriter, IndexEntry};
 pub use error::{OutputError, Result};
 pub use gauges::{read_gauges, Gauge, GaugeResume, GaugeSample, GaugeSeries, GaugeWriter};
 pub use grid::{read_dsaa, shepard_grid, write_dsaa, GridSpec, ShepardInput, DRY_VALUE};

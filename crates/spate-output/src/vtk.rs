@@ -3,8 +3,9 @@
 //! ParaView plays them as a time series. Bottom (bed) particles go once into their own VTU.
 //!
 //! Data arrays are written, by default, as inline base64 binary (`format="binary"`, header
-//! type `UInt64`, little-endian, uncompressed): exact `Float64` values, about 1.4× smaller
-//! than ASCII and much faster to read for big runs, and read by ParaView/VTK and `meshio`.
+//! type `UInt64`, little-endian, uncompressed): exact `Float64` values in 10⅔ bytes each
+//! (round-trip text takes up to 24), fast to parse for big runs, read by ParaView/VTK and
+//! `meshio`.
 //! ASCII (`format="ascii"`) is available for debugging ([`VtuEncoding::Ascii`]).
 //!
 //! Points are `(x, y, z)` with `y = 0` in 1-D and `z` taken from an optional column (none by

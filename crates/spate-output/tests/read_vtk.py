@@ -1,6 +1,7 @@
 """Independent check of Spate's ParaView output with meshio (not Spate code).
 
 Usage: python3 read_vtk.py DIR SERIES
+Also checks with VTK's XML reader when the `vtk` package is installed.
 DIR holds SERIES.pvd + SERIES_*.vtu, the same frames as CSV (frames.csv + frame_*.csv) and
 bottom.vtu + bottom.csv. Every VTU array must equal the CSV column bit for bit.
 Prints 'OK <n> frames' on success; exits 1 with a message otherwise; exits 3 when meshio
@@ -85,6 +86,64 @@ def check_vtu(vtu_path, csv_path, z_col):
     return n
 
 
+try:
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+except ImportError:
+    vtkXMLUnstructuredGridReader = None
+
+
+def check_with_vtk(vtu_path, csv_path, z_col):
+    """Second, VTK-based reader (the library ParaView is built on)."""
+    names, cols = read_csv(csv_path)
+    n = len(cols[names[0]])
+    r = vtkXMLUnstructuredGridReader()
+    r.SetFileName(vtu_path)
+    r.Update()
+    if r.GetErrorCode() != 0:
+        fail(f"{vtu_path}: VTK reader error {r.GetErrorCode()}")
+    g = r.GetOutput()
+    if g.GetNumberOfPoints() != n or g.GetNumberOfCells() != n:
+        fail(f"{vtu_path}: VTK sees {g.GetNumberOfPoints()} points, {g.GetNumberOfCells()} cells; expected {n}")
+    for c in range(n):
+        if g.GetCellType(c) != 1:
+            fail(f"{vtu_path}: VTK cell {c} has type {g.GetCellType(c)}, expected VTK_VERTEX (1)")
+    pts = vtk_to_numpy(g.GetPoints().GetData()) if n else []
+    pd = g.GetPointData()
+    for i in range(n):
+        if not same(pts[i][0], cols["x"][i]):
+            fail(f"{vtu_path}: VTK x[{i}]")
+        z = cols[z_col][i] if z_col else 0.0
+        if not same(pts[i][2], z):
+            fail(f"{vtu_path}: VTK z[{i}]")
+    for name in names:
+        if name in ("x", "y", "u", "v"):
+            continue
+        arr = pd.GetArray(name)
+        if arr is None:
+            fail(f"{vtu_path}: VTK finds no point array {name!r}")
+        a = vtk_to_numpy(arr)
+        for i in range(n):
+            if not same(a[i], cols[name][i]):
+                fail(f"{vtu_path}: VTK {name}[{i}] = {a[i]!r}, csv {cols[name][i]!r}")
+    if "u" in cols:
+        vel = pd.GetArray("velocity")
+        if vel is None or vel.GetNumberOfComponents() != 3:
+            fail(f"{vtu_path}: VTK velocity missing or not 3 components")
+        if pd.GetVectors() is None or pd.GetVectors().GetName() != "velocity":
+            fail(f"{vtu_path}: velocity is not the active vector")
+        a = vtk_to_numpy(vel)
+        for i in range(n):
+            if not same(a[i][0], cols["u"][i]):
+                fail(f"{vtu_path}: VTK velocity[{i}]")
+
+
+def check(vtu_path, csv_path, z_col):
+    check_vtu(vtu_path, csv_path, z_col)
+    if vtkXMLUnstructuredGridReader is not None:
+        check_with_vtk(vtu_path, csv_path, z_col)
+
+
 def main():
     d, series = sys.argv[1], sys.argv[2]
     z_col = sys.argv[3] if len(sys.argv) > 3 else None
@@ -98,9 +157,10 @@ def main():
     for k, ds in enumerate(sets):
         if not same(float(ds.get("timestep")), index["time"][k]):
             fail(f"dataset {k}: timestep {ds.get('timestep')} vs {index['time'][k]}")
-        check_vtu(f"{d}/{ds.get('file')}", f"{d}/frame_{k:06d}.csv", z_col)
-    check_vtu(f"{d}/bottom.vtu", f"{d}/bottom.csv", None)
-    print(f"OK {len(sets)} frames")
+        check(f"{d}/{ds.get('file')}", f"{d}/frame_{k:06d}.csv", z_col)
+    check(f"{d}/bottom.vtu", f"{d}/bottom.csv", None)
+    readers = "meshio + vtk" if vtkXMLUnstructuredGridReader is not None else "meshio"
+    print(f"OK {len(sets)} frames ({readers})")
 
 
 main()

@@ -55,6 +55,7 @@ fn run_reader(dir: &Path, series: &str, z: Option<&str>) -> bool {
     }
     assert!(out.status.success(), "reader failed:\n{stdout}\n{stderr}");
     assert!(stdout.starts_with("OK"), "{stdout}");
+    eprintln!("independent reader: {}", stdout.trim());
     true
 }
 

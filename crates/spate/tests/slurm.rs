@@ -1,0 +1,398 @@
+//! The Slurm backend against a real Slurm (start one with `.ci/slurm-up.sh`).
+//!
+//! Every test here is skipped — with a `SKIPPED:` line saying so — only when `sbatch` is not
+//! installed. When `sbatch` exists but the cluster does not answer, the tests fail.
+//! The worker is the fake worker (examples/fake-worker.rs), except in
+//! `real_worker_end_to_end`, which needs the real `spate-worker`.
+
+mod common;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use common::{expected_acc, Env};
+use spate_jobs::{JobState, Manifest};
+
+/// `false` (and a SKIPPED line) when sbatch is absent; panics when Slurm does not answer.
+fn have_slurm(test: &str) -> bool {
+    if !Command::new("sbatch")
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+    {
+        eprintln!("SKIPPED: {test}: sbatch not found (install Slurm and run .ci/slurm-up.sh)");
+        println!("SKIPPED: {test}: sbatch not found");
+        return false;
+    }
+    let o = Command::new("sinfo").args(["-h", "-o", "%T"]).output();
+    match o {
+        Ok(o) if o.status.success() && !o.stdout.is_empty() => true,
+        Ok(o) => panic!(
+            "{test}: sbatch exists but Slurm does not answer (sinfo: {}); start it with .ci/slurm-up.sh",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => panic!("{test}: sbatch exists but sinfo cannot run: {e}"),
+    }
+}
+
+fn slurm_state(job: &str) -> String {
+    let o = Command::new("squeue")
+        .args(["-h", "-t", "all", "-j", job, "-o", "%T"])
+        .output()
+        .expect("squeue");
+    String::from_utf8_lossy(&o.stdout).trim().to_string()
+}
+
+fn describe(m: &Manifest) -> String {
+    let mut s = String::new();
+    for (i, a) in m.attempts.iter().enumerate() {
+        let dur = a.end.map(|e| a.start.seconds_until(e)).unwrap_or(f64::NAN);
+        s.push_str(&format!(
+            "  attempt {}: start {} end {:?} ({dur:.1} s) job {:?} restart {:?} exit {:?} steps {:?} — {}\n",
+            i + 1,
+            a.start,
+            a.end.map(|e| e.to_string()),
+            a.backend_job_id,
+            a.slurm_restart_count,
+            a.exit_code,
+            a.steps,
+            a.reason.clone().unwrap_or_default()
+        ));
+    }
+    s
+}
+
+fn job_out(e: &Env, id: &str) -> String {
+    let dir = e.store().job(id).expect("job").path().to_path_buf();
+    let mut s = String::new();
+    for f in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+        if f.file_name().to_string_lossy().starts_with("slurm-") {
+            s.push_str(&std::fs::read_to_string(f.path()).unwrap_or_default());
+        }
+    }
+    s
+}
+
+fn wait_running(e: &Env, id: &str, attempts: usize, secs: u64) -> Manifest {
+    e.wait_for(id, secs, "attempt running", |m| {
+        m.state == JobState::Running && m.attempts.len() == attempts && m.progress.is_some()
+    })
+}
+
+#[test]
+fn time_limit_signal_requeue_resume_bit_identical() {
+    if !have_slurm("time_limit_signal_requeue_resume_bit_identical") {
+        return;
+    }
+    let e = Env::new();
+    // 45 s of work in a 1-minute slot with USR1 30 s before the end: Slurm signals it on its
+    // next 30-s tick, it checkpoints, exits 75, is requeued (RequeueExit=75) and resumes.
+    let steps = 450;
+    let sc = e.scene("slot", steps, 100, serde_json::json!({}));
+    let t0 = Instant::now();
+    let id = e.submit(
+        &sc,
+        &[
+            "--backend",
+            "slurm",
+            "--budget",
+            "1m",
+            "--grace",
+            "30s",
+            "--max-attempts",
+            "6",
+        ],
+    );
+    let m = e.manifest(&id);
+    let job = m.backend.job_id.clone().expect("slurm job id");
+    let script =
+        std::fs::read_to_string(e.store().job(&id).unwrap().path().join("spate-job.sbatch"))
+            .unwrap();
+    assert!(
+        script.contains("#SBATCH --time=0-00:01:00")
+            && script.contains("#SBATCH --signal=B:USR1@30")
+    );
+    let m = e.wait_for(&id, 330, "done", |m| m.state.is_terminal());
+    let total = t0.elapsed().as_secs_f64();
+    eprintln!(
+        "slurm job {job}: {} after {total:.1} s, {} attempts\n{}",
+        m.state,
+        m.attempts.len(),
+        describe(&m)
+    );
+    assert_eq!(
+        m.state,
+        JobState::Done,
+        "{}\n{}",
+        describe(&m),
+        job_out(&e, &id)
+    );
+    assert!(
+        m.attempts.len() >= 2,
+        "the slot was shorter than the work: expected a requeue\n{}",
+        describe(&m)
+    );
+    for (i, a) in m.attempts.iter().enumerate() {
+        assert_eq!(
+            a.backend_job_id.as_deref(),
+            Some(job.as_str()),
+            "same Slurm job id across requeues"
+        );
+        assert_eq!(
+            a.slurm_restart_count,
+            if i == 0 { None } else { Some(i as u32) }
+        );
+        let want = if i + 1 == m.attempts.len() { 0 } else { 75 };
+        assert_eq!(a.exit_code, Some(want), "{}", describe(&m));
+    }
+    assert_eq!(
+        e.result(&id)["acc"].as_u64(),
+        Some(expected_acc(steps)),
+        "bit-identical to an uninterrupted run"
+    );
+    let out = job_out(&e, &id);
+    assert!(
+        out.contains("restart 1"),
+        "--open-mode=append keeps every run's output:\n{out}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&e.ok(&["list", "--json"])).unwrap();
+    assert_eq!(v[0]["state"], "done");
+}
+
+#[test]
+fn scancel_ends_the_job_and_is_not_requeued() {
+    if !have_slurm("scancel_ends_the_job_and_is_not_requeued") {
+        return;
+    }
+    let e = Env::new();
+    let sc = e.scene("long", 3000, 100, serde_json::json!({}));
+    // Through `spate cancel`.
+    let a = e.submit(&sc, &["--backend", "slurm", "--budget", "10m"]);
+    // With plain scancel, behind spate's back.
+    let b = e.submit(&sc, &["--backend", "slurm", "--budget", "10m"]);
+    wait_running(&e, &a, 1, 90);
+    let mb = wait_running(&e, &b, 1, 90);
+    let out = e.ok(&["cancel", &a]);
+    assert!(out.contains("scancel"), "{out}");
+    let jb = mb.backend.job_id.clone().unwrap();
+    assert!(Command::new("scancel").arg(&jb).status().unwrap().success());
+    let ma = e.wait_state(&a, JobState::Cancelled, 60);
+    assert_eq!(
+        ma.attempts[0].exit_code,
+        Some(75),
+        "it checkpointed on the SIGTERM"
+    );
+    assert!(ma.latest_checkpoint.is_some());
+    // Longer than cred_expire + scheduling: a requeue would have started again by now.
+    std::thread::sleep(Duration::from_secs(25));
+    let v: serde_json::Value = serde_json::from_str(&e.ok(&["list", "--json"])).unwrap();
+    for (id, row) in [(&a, &v[0]), (&b, &v[1])] {
+        assert_eq!(row["state"], "cancelled", "job {id}: {row}");
+        let m = e.manifest(id);
+        assert_eq!(
+            m.attempts.len(),
+            1,
+            "job {id} was requeued:\n{}",
+            describe(&m)
+        );
+        let st = slurm_state(m.backend.job_id.as_deref().unwrap());
+        assert!(st.starts_with("CANCELLED"), "job {id}: Slurm says {st}");
+    }
+}
+
+#[test]
+fn usr1_requeues_until_the_attempt_cap() {
+    if !have_slurm("usr1_requeues_until_the_attempt_cap") {
+        return;
+    }
+    let e = Env::new();
+    let sc = e.scene("capped", 3000, 100, serde_json::json!({}));
+    let id = e.submit(
+        &sc,
+        &[
+            "--backend",
+            "slurm",
+            "--budget",
+            "10m",
+            "--max-attempts",
+            "2",
+        ],
+    );
+    let job = e.manifest(&id).backend.job_id.unwrap();
+    for n in 1..=2 {
+        wait_running(&e, &id, n, 120);
+        std::thread::sleep(Duration::from_millis(500));
+        // The warning signal, delivered now (as --signal=B:USR1@grace would be).
+        assert!(Command::new("scancel")
+            .args(["-s", "USR1", "-b", &job])
+            .status()
+            .unwrap()
+            .success());
+    }
+    let m = e.wait_state(&id, JobState::Failed, 60);
+    assert_eq!(m.attempts.len(), 2, "{}", describe(&m));
+    assert!(
+        m.state_reason
+            .as_deref()
+            .unwrap_or("")
+            .contains("attempt cap"),
+        "{:?}",
+        m.state_reason
+    );
+    assert!(
+        m.attempts[1].steps > m.attempts[0].steps,
+        "attempt 2 resumed from attempt 1's checkpoint"
+    );
+    // Slurm requeues exit 75 forever; the worker refuses a third attempt, so the job ends.
+    let t0 = Instant::now();
+    loop {
+        let _ = e.ok(&["list"]);
+        let st = slurm_state(&job);
+        if !(st.is_empty()
+            || ["PENDING", "RUNNING", "COMPLETING", "REQUEUED"].contains(&st.as_str()))
+        {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(90),
+            "Slurm job {job} still {st}"
+        );
+        std::thread::sleep(Duration::from_secs(1));
+    }
+    let m = e.manifest(&id);
+    assert_eq!(m.state, JobState::Failed);
+    assert_eq!(m.attempts.len(), 2, "no third attempt:\n{}", describe(&m));
+}
+
+#[test]
+fn four_scene_array() {
+    if !have_slurm("four_scene_array") {
+        return;
+    }
+    let e = Env::new();
+    let scenes: Vec<_> = (0..4)
+        .map(|i| {
+            e.scene(
+                &format!("member{i}"),
+                20 + 10 * i,
+                50,
+                serde_json::json!({}),
+            )
+        })
+        .collect();
+    let s: Vec<&str> = scenes.iter().map(|p| p.to_str().unwrap()).collect();
+    let out = e.ok(&[
+        "submit",
+        s[0],
+        "--array",
+        s[1],
+        s[2],
+        s[3],
+        "--backend",
+        "slurm",
+        "--budget",
+        "5m",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let ids: Vec<String> = v["ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap().to_string())
+        .collect();
+    let array = v["slurm_job_id"].as_str().unwrap().to_string();
+    assert_eq!(ids.len(), 4);
+    for (i, id) in ids.iter().enumerate() {
+        let m = e.wait_state(id, JobState::Done, 180);
+        let want = format!("{array}_{i}");
+        assert_eq!(m.backend.job_id.as_deref(), Some(want.as_str()));
+        assert_eq!(m.attempts[0].backend_job_id.as_deref(), Some(want.as_str()));
+        assert_eq!(
+            e.result(id)["acc"].as_u64(),
+            Some(expected_acc(20 + 10 * i as u64))
+        );
+    }
+}
+
+/// The real worker under Slurm: a seed scene longer than its slot is signalled, checkpoints,
+/// is requeued, resumes and ends bit-identical to an uninterrupted `spate-worker` run.
+/// Needs `spate-worker` built next to `spate` (or `$SPATE_REAL_WORKER`) and a scene
+/// (`$SPATE_E2E_SCENE`, default `jobs/dam-break-1d/scene.json`) whose run takes > 45 s.
+#[test]
+#[ignore = "needs the real spate-worker (crate spate-worker, not landed yet); run with --ignored"]
+fn real_worker_end_to_end() {
+    if !have_slurm("real_worker_end_to_end") {
+        return;
+    }
+    let bin_dir = common::spate_bin().parent().unwrap().to_path_buf();
+    let worker = std::env::var_os("SPATE_REAL_WORKER")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| bin_dir.join("spate-worker"));
+    assert!(
+        worker.is_file(),
+        "real worker not found at {} (cargo build -p spate-worker)",
+        worker.display()
+    );
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let scene = std::env::var_os("SPATE_E2E_SCENE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join("jobs/dam-break-1d/scene.json"));
+    assert!(
+        scene.is_file(),
+        "scene {} not found (set SPATE_E2E_SCENE)",
+        scene.display()
+    );
+    let e = Env::new();
+    let run = |args: &[&str]| {
+        let o = e.cmd(args).env("SPATE_WORKER", &worker).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let s = scene.to_str().unwrap();
+    let id = run(&[
+        "submit",
+        s,
+        "--backend",
+        "slurm",
+        "--budget",
+        "1m",
+        "--grace",
+        "30s",
+        "--max-attempts",
+        "8",
+    ]);
+    let m = e.wait_for(&id, 900, "terminal", |m| m.state.is_terminal());
+    assert_eq!(m.state, JobState::Done, "{}", describe(&m));
+    assert!(
+        m.attempts.len() >= 2,
+        "expected a requeue:\n{}",
+        describe(&m)
+    );
+    // Reference: the same scene uninterrupted.
+    let ref_dir = e.tmp.path().join("reference");
+    let st = Command::new(&worker)
+        .args(["--scene", s, "--dir"])
+        .arg(&ref_dir)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let job_out = e.store().job(&id).unwrap().output_dir();
+    let mut compared = 0;
+    for f in std::fs::read_dir(ref_dir.join("output")).unwrap().flatten() {
+        let a = std::fs::read(f.path()).unwrap();
+        let b = std::fs::read(job_out.join(f.file_name())).unwrap_or_default();
+        assert!(
+            a == b,
+            "{} differs from the uninterrupted run",
+            f.file_name().to_string_lossy()
+        );
+        compared += 1;
+    }
+    assert!(compared > 0, "no output files to compare");
+}

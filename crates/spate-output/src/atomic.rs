@@ -23,21 +23,28 @@ where
     F: FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 {
     let tmp = temp_path(path);
-    let file = OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(true)
-        .open(&tmp)
-        .map_err(io_err("cannot create", &tmp))?;
-    let mut w = BufWriter::with_capacity(1 << 20, file);
-    fill(&mut w).map_err(io_err("cannot write", &tmp))?;
-    let file = w
-        .into_inner()
-        .map_err(|e| e.into_error())
-        .map_err(io_err("cannot write", &tmp))?;
-    file.sync_all().map_err(io_err("cannot fsync", &tmp))?;
-    drop(file);
-    fs::rename(&tmp, path).map_err(io_err("cannot rename into place", path))?;
+    let result = (|| {
+        let file = OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&tmp)
+            .map_err(io_err("cannot create", &tmp))?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        fill(&mut w).map_err(io_err("cannot write", &tmp))?;
+        let file = w
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .map_err(io_err("cannot write", &tmp))?;
+        file.sync_all().map_err(io_err("cannot fsync", &tmp))?;
+        drop(file);
+        fs::rename(&tmp, path).map_err(io_err("cannot rename into place", path))
+    })();
+    if result.is_err() {
+        // Do not leave a partial temporary file behind (the target is untouched).
+        let _ = fs::remove_file(&tmp);
+    }
+    result?;
     sync_dir(path);
     Ok(())
 }

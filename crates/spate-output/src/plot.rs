@@ -165,11 +165,15 @@ where
         }
     }
     let tmp = tmp_png(path);
-    {
+    let drawn = (|| {
         let root = BitMapBackend::new(&tmp, (size.width, size.height)).into_drawing_area();
         root.fill(&WHITE).map_err(perr(path))?;
         draw(&root)?;
-        root.present().map_err(perr(path))?;
+        root.present().map_err(perr(path))
+    })();
+    if let Err(e) = drawn {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
     std::fs::rename(&tmp, path).map_err(io_err("cannot rename into place", path))?;
     sync_dir(path);
@@ -192,6 +196,22 @@ fn padded_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let pad = 0.05 * (hi - lo);
     (lo - pad, hi + pad)
+}
+
+/// (min, max) of the finite values for a colour scale (no padding; a width when empty).
+fn data_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (lo, hi)
+    } else {
+        padded_range([lo].into_iter())
+    }
 }
 
 fn finite(points: &[(f64, f64)]) -> impl Iterator<Item = (f64, f64)> + '_ {
@@ -553,7 +573,7 @@ pub fn plot_depth_map(path: impl AsRef<Path>, frame: &Frame, opts: &MapOptions) 
     let wet = |i: usize| depth.map_or(true, |d| d[i] > opts.dry_depth);
     let range = opts
         .range
-        .unwrap_or_else(|| padded_range((0..q.len()).filter(|&i| wet(i)).map(|i| q[i])));
+        .unwrap_or_else(|| data_range((0..q.len()).filter(|&i| wet(i)).map(|i| q[i])));
     let size = nonzero(opts.size);
     let title = title_with_time(&opts.title, frame.time);
     let n = x.len();
@@ -619,7 +639,7 @@ pub fn plot_grid_map(path: impl AsRef<Path>, grid: &Grid2, opts: &MapOptions) ->
     let has = |v: f64| v.is_finite() && v != DRY_VALUE;
     let range = opts
         .range
-        .unwrap_or_else(|| padded_range(grid.values.iter().copied().filter(|&v| has(v))));
+        .unwrap_or_else(|| data_range(grid.values.iter().copied().filter(|&v| has(v))));
     let quantity = opts.quantity.clone().unwrap_or_else(|| "depth (m)".into());
     let size = nonzero(opts.size);
     let title = if opts.title.is_empty() {

@@ -1,0 +1,84 @@
+//! Shared helpers of the validation tests: load the shipped scenes, vary their resolution,
+//! run them to an output time.
+#![allow(dead_code)]
+
+use spate_scene::{Bed, FluidRegion, Run, Scene, Simulation};
+use spate_sph::StepReport;
+use std::path::{Path, PathBuf};
+
+/// The folder of the shipped scenes.
+pub fn jobs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs")
+}
+
+/// Load a shipped scene by name (without `.json`).
+pub fn scene(name: &str) -> Scene {
+    let path = jobs_dir().join(format!("{name}.json"));
+    Scene::from_path(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Multiply every fluid and bed spacing by `factor` (2 = coarser, 0.5 = finer).
+pub fn scale_spacing(scene: &mut Scene, factor: f64) {
+    for r in &mut scene.fluid {
+        match r {
+            FluidRegion::Block1d { spacing, .. }
+            | FluidRegion::Block2d { spacing, .. }
+            | FluidRegion::Circle { spacing, .. } => *spacing *= factor,
+        }
+    }
+    match &mut scene.bed {
+        Bed::PlaneSlope { spacing, .. }
+        | Bed::Parabolic { spacing, .. }
+        | Bed::Paraboloid { spacing, .. } => *spacing *= factor,
+        Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
+        Bed::Flat { .. } | Bed::File { .. } => {}
+    }
+}
+
+/// Build a 1-D run.
+pub fn build1(scene: &Scene) -> Run<1> {
+    match scene.build(&jobs_dir()).unwrap_or_else(|e| panic!("{e}")) {
+        Simulation::D1(r) => r,
+        Simulation::D2(_) => panic!("expected a 1-D scene"),
+    }
+}
+
+/// Build a 2-D run.
+pub fn build2(scene: &Scene) -> Run<2> {
+    match scene.build(&jobs_dir()).unwrap_or_else(|e| panic!("{e}")) {
+        Simulation::D2(r) => r,
+        Simulation::D1(_) => panic!("expected a 2-D scene"),
+    }
+}
+
+/// Step until output `k` (time `k·interval`) or the end; calls `each` after every step.
+pub fn run_to_output<const D: usize>(
+    run: &mut Run<D>,
+    k: u64,
+    mut each: impl FnMut(&Run<D>, &StepReport),
+) -> u64 {
+    let mut steps = 0;
+    loop {
+        let rep = run
+            .solver
+            .step(&mut run.state)
+            .unwrap_or_else(|e| panic!("numerical failure: {e}"));
+        steps += 1;
+        each(run, &rep);
+        if rep.output == Some(k) || rep.finished {
+            return steps;
+        }
+    }
+}
+
+/// Depth of particle `i`.
+pub fn depth<const D: usize>(run: &Run<D>, i: usize) -> f64 {
+    run.state.fluid.rho[i] / run.solver.params().rho_w
+}
+
+/// Every value of the state is finite.
+pub fn all_finite<const D: usize>(run: &Run<D>) -> bool {
+    let f = &run.state.fluid;
+    f.rho.iter().chain(&f.h).all(|v| v.is_finite())
+        && f.x.iter().chain(&f.v).all(|p| p.iter().all(|c| c.is_finite()))
+}

@@ -61,6 +61,19 @@ pub fn hostname() -> String {
     }
 }
 
+/// The Slurm identity of the current process from its environment: the backend job id
+/// (`SLURM_ARRAY_JOB_ID_SLURM_ARRAY_TASK_ID` for array tasks, else `SLURM_JOB_ID`) and
+/// `SLURM_RESTART_COUNT` (unset on a batch job's first run). Both `None` outside Slurm. For
+/// the worker's [`JobDir::begin_attempt`].
+pub fn slurm_env() -> (Option<String>, Option<u32>) {
+    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+    let id = match (var("SLURM_ARRAY_JOB_ID"), var("SLURM_ARRAY_TASK_ID")) {
+        (Some(a), Some(t)) => Some(format!("{a}_{t}")),
+        _ => var("SLURM_JOB_ID"),
+    };
+    (id, var("SLURM_RESTART_COUNT").and_then(|s| s.parse().ok()))
+}
+
 /// Whether process `pid` exists on this machine (`kill(pid, 0)`; EPERM counts as alive).
 pub fn pid_alive(pid: u32) -> bool {
     if pid == 0 || pid > i32::MAX as u32 {

@@ -104,16 +104,7 @@ fn main() {
     let dt = f["dt"].as_f64().unwrap_or(0.01);
     let fail_at = f["fail_at_step"].as_u64();
     let fail_code = f["fail_code"].as_i64().unwrap_or(70) as i32;
-    let backend_id = match (
-        std::env::var("SLURM_ARRAY_JOB_ID"),
-        std::env::var("SLURM_ARRAY_TASK_ID"),
-    ) {
-        (Ok(a), Ok(t)) => Some(format!("{a}_{t}")),
-        _ => std::env::var("SLURM_JOB_ID").ok(),
-    };
-    let restart_count = std::env::var("SLURM_RESTART_COUNT")
-        .ok()
-        .and_then(|s| s.parse().ok());
+    let (backend_id, restart_count) = spate_jobs::slurm_env();
     let attempt =
         match job.begin_attempt(&hostname(), std::process::id(), backend_id, restart_count) {
             Ok(i) => i,

@@ -468,3 +468,65 @@ fn logs_follow_a_running_job() {
         "{text}"
     );
 }
+
+#[test]
+fn watch_shows_progress_until_the_job_ends() {
+    let e = Env::new();
+    let sc = e.scene("watched", 60, 25, serde_json::json!({}));
+    let id = e.submit(&sc, &[]);
+    let watcher = e
+        .cmd(&["watch", "--interval-ms", "100"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut serve = e.serve(&["--until-idle"]);
+    assert!(common::wait_child(&mut serve, 60).success());
+    let o = watcher.wait_with_output().unwrap();
+    assert!(o.status.success());
+    // Not a terminal: plain progress lines.
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.lines().any(|l| l.starts_with(&format!("{id} watched"))
+            && l.contains("running")
+            && l.contains("step")),
+        "{text}"
+    );
+    assert!(
+        text.lines().last().unwrap_or("").contains("100.0%"),
+        "{text}"
+    );
+    let o = e.run(&["watch"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no queued or running jobs"));
+}
+
+#[test]
+fn local_array_submits_one_job_per_scene() {
+    let e = Env::new();
+    let a = e.scene("a", 5, 1, serde_json::json!({}));
+    let b = e.scene("b", 6, 1, serde_json::json!({}));
+    let c = e.scene("c", 7, 1, serde_json::json!({}));
+    let out = e.ok(&[
+        "submit",
+        a.to_str().unwrap(),
+        "--array",
+        b.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "--name",
+        "ens",
+    ]);
+    let ids: Vec<&str> = out.lines().collect();
+    assert_eq!(ids, ["1", "2", "3"]);
+    assert_eq!(e.manifest("3").name, "ens-2");
+    let mut serve = e.serve(&["--slots", "3", "--until-idle"]);
+    assert!(common::wait_child(&mut serve, 60).success());
+    for (id, steps) in [("1", 5), ("2", 6), ("3", 7)] {
+        assert_eq!(
+            e.result(id)["acc"].as_u64(),
+            Some(common::expected_acc(steps))
+        );
+    }
+    // --slurm-arg without --backend slurm is refused.
+    let o = e.run(&["submit", a.to_str().unwrap(), "--slurm-arg=--partition=x"]);
+    assert_eq!(o.status.code(), Some(65));
+}

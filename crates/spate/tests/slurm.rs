@@ -396,3 +396,74 @@ fn real_worker_end_to_end() {
     }
     assert!(compared > 0, "no output files to compare");
 }
+
+#[test]
+fn cancelled_job_resumes_by_resubmission_and_nothing_reaches_a_shell() {
+    if !have_slurm("cancelled_job_resumes_by_resubmission_and_nothing_reaches_a_shell") {
+        return;
+    }
+    let e = Env::new();
+    let pwned = e.tmp.path().join("PWNED");
+    let steps = 150;
+    let sc = e.scene("resub", steps, 50, serde_json::json!({}));
+    // Shell metacharacters in the name and in a --slurm-arg stay single argv words.
+    // (a name cannot hold '/', so its payload is relative: checked in the job folder below)
+    let name = "x$(touch PWNED)`touch PWNED`;touch PWNED".to_string();
+    let comment = format!(
+        "--slurm-arg=--comment=$(touch {});touch {}",
+        pwned.display(),
+        pwned.display()
+    );
+    let name_arg = format!("--name={name}");
+    let id = e.submit(
+        &sc,
+        &["--backend", "slurm", "--budget", "5m", &name_arg, &comment],
+    );
+    let m = wait_running(&e, &id, 1, 90);
+    assert!(m.progress.is_some());
+    let first_job = m.backend.job_id.clone().unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let t0 = Instant::now();
+    e.ok(&["cancel", &id]);
+    let m = e.wait_state(&id, JobState::Cancelled, 60);
+    eprintln!(
+        "spate cancel → cancelled after {:.2} s (worker checkpointed, exit 75)",
+        t0.elapsed().as_secs_f64()
+    );
+    let done_steps = m.attempts[0].steps.unwrap();
+    assert!(done_steps > 0 && done_steps < steps);
+    let out = e.ok(&["resume", &id]);
+    assert!(out.contains("resubmitted"), "{out}");
+    let m = e.wait_state(&id, JobState::Done, 120);
+    assert_eq!(m.attempts.len(), 2, "{}", describe(&m));
+    let second = m.attempts[1].backend_job_id.clone().unwrap();
+    assert_ne!(second, first_job, "a new Slurm job");
+    assert_eq!(
+        m.backend.slurm_args.len(),
+        1,
+        "the user's sbatch argument is kept as one word"
+    );
+    assert!(m.attempts[1].steps.unwrap() == steps);
+    assert_eq!(e.result(&id)["acc"].as_u64(), Some(expected_acc(steps)));
+    assert!(!pwned.exists(), "a manifest field reached a shell");
+    let job_dir = e.store().job(&id).unwrap().path().to_path_buf();
+    for d in [
+        job_dir.clone(),
+        e.home.clone(),
+        std::env::current_dir().unwrap(),
+    ] {
+        assert!(
+            !d.join("PWNED").exists(),
+            "a job name reached a shell (PWNED in {})",
+            d.display()
+        );
+    }
+    assert_eq!(e.manifest(&id).name, name);
+    let script =
+        std::fs::read_to_string(e.store().job(&id).unwrap().path().join("spate-job.sbatch"))
+            .unwrap();
+    assert!(
+        !script.contains("PWNED"),
+        "nothing from the manifest is in the script"
+    );
+}

@@ -84,6 +84,7 @@ pub fn run(store: &Store, a: WatchArgs) -> Result<ExitCode, CliError> {
             .progress_chars("=> ");
     let mut bars: BTreeMap<String, (ProgressBar, Seen)> = BTreeMap::new();
     let plain = !console_is_tty();
+    let mut last_line: BTreeMap<String, String> = BTreeMap::new();
     loop {
         let mut open = 0;
         for (id, dir) in &mut dirs {
@@ -111,7 +112,17 @@ pub fn run(store: &Store, a: WatchArgs) -> Result<ExitCode, CliError> {
                     seen.end_time = p.end_time;
                 }
             }
-            let frac = if seen.end_time > 0.0 {
+            if m.state.is_terminal() {
+                // The manifest has the final progress; the log may end before it.
+                if let Some(p) = m.progress {
+                    seen.step = p.step;
+                    seen.time = p.time;
+                    seen.end_time = p.end_time;
+                }
+            }
+            let frac = if m.state == JobState::Done {
+                1.0
+            } else if seen.end_time > 0.0 {
                 (seen.time / seen.end_time).clamp(0.0, 1.0)
             } else {
                 0.0
@@ -132,7 +143,11 @@ pub fn run(store: &Store, a: WatchArgs) -> Result<ExitCode, CliError> {
             }
             bar.set_message(msg.clone());
             if plain {
-                println!("{} {} {:.1}% {msg}", m.id, m.name, frac * 100.0);
+                let line = format!("{} {} {:.1}% {msg}", m.id, m.name, frac * 100.0);
+                if last_line.get(id.as_str()) != Some(&line) {
+                    println!("{line}");
+                    last_line.insert(id.clone(), line);
+                }
             }
             if m.state.is_terminal() {
                 if m.state == JobState::Done {

@@ -68,8 +68,8 @@ pub fn name_from_scene(scene: &Path) -> String {
 }
 
 fn is_path_key(key: &str) -> bool {
-    const WORDS: [&str; 6] = ["file", "files", "path", "paths", "dir", "folder"];
-    const CAMEL: [&str; 6] = ["File", "Files", "Path", "Paths", "Dir", "Folder"];
+    const WORDS: [&str; 4] = ["file", "files", "path", "paths"];
+    const CAMEL: [&str; 4] = ["File", "Files", "Path", "Paths"];
     let k = key.to_ascii_lowercase();
     WORDS
         .iter()
@@ -80,8 +80,9 @@ fn is_path_key(key: &str) -> bool {
 }
 
 /// Every file reference in a scene: `(JSON field path, value)` for each string (or array of
-/// strings) under a key named `file`, `path`, `dir` or ending in `_file`, `_files`, `_path`,
-/// `_paths` (also camelCase `bedFile`). This is the scene format's convention for file names.
+/// strings) under a key named `file`, `files`, `path`, `paths` or ending in `_file`, `_files`,
+/// `_path`, `_paths` (also camelCase `bedFile`). This is the scene format's convention for the
+/// files it reads (e.g. `"bed": {"type": "file", "path": "data/bed.txt"}`).
 pub fn scene_file_refs(scene: &Value) -> Vec<(String, String)> {
     fn walk(v: &Value, at: &str, path_key: bool, out: &mut Vec<(String, String)>) {
         match v {

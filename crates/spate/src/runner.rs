@@ -288,7 +288,17 @@ fn start_jobs(
         match spawn(&l.dir, &opts.worker, &l.id, tx) {
             Ok(pid) => {
                 log(format!("job {}: worker pid {pid} started", l.id));
-                if let Err(e) = l.dir.begin_attempt(host, pid, None, None) {
+                // The worker records its attempt too; whoever comes second reuses it (also when
+                // the worker already ended it).
+                let registered = l.dir.update(|m| {
+                    if let Some(last) = m.attempts.last() {
+                        if last.host == host && last.pid == Some(pid) {
+                            return Ok(Ok(m.attempts.len() - 1));
+                        }
+                    }
+                    Ok(m.begin_attempt(host, Some(pid), None, None))
+                });
+                if let Err(e) = registered.and_then(|r| r) {
                     log(format!("job {}: {e}; stopping worker {pid}", l.id));
                     let _ = send_signal(pid, libc::SIGTERM);
                 }

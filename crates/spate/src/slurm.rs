@@ -295,10 +295,9 @@ fn apply(store: Option<&Store>, dir: &JobDir, slurm_state: &str, reason: &str) -
     } else {
         format!("{slurm_state} ({reason})")
     };
-    let mut resubmit = false;
-    let mut cancel: Option<String> = None;
-    let r = dir.update(|m| {
-        let before = (m.state, m.backend.last_seen_state.clone());
+    let decide = |m: &mut Manifest| -> spate_jobs::Result<(bool, Option<String>)> {
+        let mut resubmit = false;
+        let mut cancel: Option<String> = None;
         m.backend.last_seen_state = Some(seen.clone());
         let active = is_active(slurm_state);
         if m.state.is_terminal() {
@@ -307,23 +306,30 @@ fn apply(store: Option<&Store>, dir: &JobDir, slurm_state: &str, reason: &str) -
                 cancel = m.backend.job_id.clone();
             }
         } else if slurm_state.starts_with("CANCELLED") {
+            m.cancel_requested = true;
             if m.state == JobState::Running {
-                m.cancel_requested = true;
                 m.abandon_attempt("scancelled (Slurm state CANCELLED)")?;
             } else {
-                m.cancel_requested = true;
-                m.transition(JobState::Cancelled, Some("scancelled (Slurm state CANCELLED)".into()))?;
+                m.transition(
+                    JobState::Cancelled,
+                    Some("scancelled (Slurm state CANCELLED)".into()),
+                )?;
             }
         } else if !active {
             match m.state {
                 JobState::Running if m.open_attempt().is_some() => {
-                    let st = m.abandon_attempt(&format!("Slurm job ended {slurm_state} without a worker record"))?;
-                    if st == JobState::Queued {
-                        resubmit = true;
-                    }
+                    let st = m.abandon_attempt(&format!(
+                        "Slurm job ended {slurm_state} without a worker record"
+                    ))?;
+                    resubmit = st == JobState::Queued;
                 }
                 JobState::Checkpointed if m.auto_resumable() => {
-                    m.transition(JobState::Queued, Some(format!("resubmitted: Slurm did not requeue it ({slurm_state})")))?;
+                    m.transition(
+                        JobState::Queued,
+                        Some(format!(
+                            "resubmitted: Slurm did not requeue it ({slurm_state})"
+                        )),
+                    )?;
                     resubmit = true;
                 }
                 JobState::Queued => {
@@ -338,8 +344,24 @@ fn apply(store: Option<&Store>, dir: &JobDir, slurm_state: &str, reason: &str) -
                 _ => {}
             }
         }
-        Ok(before != (m.state, m.backend.last_seen_state.clone()))
-    });
+        Ok((resubmit, cancel))
+    };
+    // Decide on a copy first: write (under the lock, deciding again) only if something changes,
+    // so `spate list` does not touch every manifest.
+    let current = dir.manifest().ok()?;
+    let mut probe = current.clone();
+    let (mut resubmit, mut cancel) = decide(&mut probe).ok()?;
+    let mut changed = false;
+    if probe != current {
+        match dir.update(|m| decide(m)) {
+            Ok((r, c)) => {
+                resubmit = r;
+                cancel = c;
+                changed = true;
+            }
+            Err(_) => return None,
+        }
+    }
     if let Some(c) = cancel {
         let _ = scancel(&c);
     }
@@ -358,9 +380,10 @@ fn apply(store: Option<&Store>, dir: &JobDir, slurm_state: &str, reason: &str) -
             }
         }
     }
-    match r {
-        Ok(true) => dir.manifest().ok(),
-        _ => None,
+    if changed || resubmit {
+        dir.manifest().ok()
+    } else {
+        None
     }
 }
 

@@ -530,3 +530,34 @@ fn local_array_submits_one_job_per_scene() {
     let o = e.run(&["submit", a.to_str().unwrap(), "--slurm-arg=--partition=x"]);
     assert_eq!(o.status.code(), Some(65));
 }
+
+#[test]
+fn seed_scenes_submit_with_their_bed_files() {
+    let e = Env::new();
+    let jobs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs");
+    let mut n = 0;
+    for f in std::fs::read_dir(&jobs).unwrap().flatten() {
+        let p = f.path();
+        if p.extension().and_then(|x| x.to_str()) != Some("json") {
+            continue;
+        }
+        let id = e.submit(&p, &[]);
+        let job = e.store().job(&id).unwrap();
+        assert_eq!(
+            std::fs::read(job.scene_path()).unwrap(),
+            std::fs::read(&p).unwrap()
+        );
+        let text = std::fs::read_to_string(&p).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for (_, rel) in spate_jobs::scene_file_refs(&v) {
+            assert!(
+                job.path().join(&rel).is_file(),
+                "{}: {rel} not copied",
+                p.display()
+            );
+        }
+        n += 1;
+    }
+    assert!(n >= 1, "no seed scenes in {}", jobs.display());
+    assert!(e.store().job("1").is_ok());
+}

@@ -319,7 +319,7 @@ fn four_scene_array() {
 /// The real worker under Slurm: a seed scene longer than its slot is signalled, checkpoints,
 /// is requeued, resumes and ends bit-identical to an uninterrupted `spate-worker` run.
 /// Needs `spate-worker` built next to `spate` (or `$SPATE_REAL_WORKER`) and a scene
-/// (`$SPATE_E2E_SCENE`, default `jobs/dam-break-1d/scene.json`) whose run takes > 45 s.
+/// (`$SPATE_E2E_SCENE`, default `jobs/dam-break-1d-wet.json`) whose run takes > 45 s.
 #[test]
 #[ignore = "needs the real spate-worker (crate spate-worker, not landed yet); run with --ignored"]
 fn real_worker_end_to_end() {
@@ -338,7 +338,7 @@ fn real_worker_end_to_end() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let scene = std::env::var_os("SPATE_E2E_SCENE")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| root.join("jobs/dam-break-1d/scene.json"));
+        .unwrap_or_else(|| root.join("jobs/dam-break-1d-wet.json"));
     assert!(
         scene.is_file(),
         "scene {} not found (set SPATE_E2E_SCENE)",

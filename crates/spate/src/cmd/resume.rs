@@ -18,6 +18,11 @@ pub struct ResumeArgs {
 /// Runs `spate resume`.
 pub fn run(store: &Store, a: ResumeArgs) -> Result<ExitCode, CliError> {
     let dir = store.job(&a.id)?;
+    let m0 = dir.manifest()?;
+    let slurm = m0.backend.kind == BackendKind::Slurm;
+    // A Slurm job still pending or running just continues; otherwise it is resubmitted, and
+    // the old (finished) Slurm id is dropped so no refresh mistakes its end for this job's.
+    let alive = slurm && slurm::job_alive(&m0);
     let before = dir.update(|m| {
         let from = m.state;
         match from {
@@ -33,6 +38,9 @@ pub fn run(store: &Store, a: ResumeArgs) -> Result<ExitCode, CliError> {
         }
         m.transition(JobState::Queued, Some("resumed by the user".into()))?;
         m.cancel_requested = false;
+        if slurm && !alive {
+            m.backend.job_id = None;
+        }
         m.attempts_base = m.attempts.len();
         Ok(from)
     })?;
@@ -41,8 +49,8 @@ pub fn run(store: &Store, a: ResumeArgs) -> Result<ExitCode, CliError> {
         return Ok(ExitCode::SUCCESS);
     }
     let m = dir.manifest()?;
-    if m.backend.kind == BackendKind::Slurm {
-        if slurm::job_alive(&m) {
+    if slurm {
+        if alive {
             println!(
                 "job {} queued again (Slurm job {} is still in the queue)",
                 a.id,

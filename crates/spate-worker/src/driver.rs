@@ -1,0 +1,749 @@
+//! The one run loop: fresh start or resume, steps, frames, checkpoints, budget, signals,
+//! progress events and the exit code.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use spate_checkpoint::{CheckpointError, CheckpointMeta, CheckpointStore, Expect};
+use spate_output::{FrameWriter, OutputError};
+use spate_scene::{Run, Scene, Simulation};
+use spate_sph::{Solver, State};
+use tracing::{error, info, warn};
+
+use crate::events::{self, JsonLines, EVENT_TARGET as EV};
+use crate::exit::Exit;
+use crate::frames::frame_of;
+use crate::spec::{jobs_exit, signal_name, Control, Notice, Outcome, RunSpec};
+
+/// Version written into checkpoint headers.
+pub const SOLVER_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// A failure that ends the run with `exit`.
+#[derive(Debug)]
+struct Fail {
+    exit: Exit,
+    msg: String,
+}
+
+impl Fail {
+    fn new(exit: Exit, msg: impl Into<String>) -> Fail {
+        Fail {
+            exit,
+            msg: msg.into(),
+        }
+    }
+}
+
+fn ckpt_fail(e: &CheckpointError) -> Fail {
+    let exit = if e.is_io() { Exit::Io } else { Exit::BadInput };
+    Fail::new(exit, e.to_string())
+}
+
+fn output_fail(e: &OutputError) -> Fail {
+    let exit = match e {
+        OutputError::Io { .. } => Exit::Io,
+        OutputError::Missing { .. } | OutputError::Parse { .. } => Exit::BadInput,
+        _ => Exit::Numerical,
+    };
+    let hint = match e {
+        OutputError::Missing { .. } => {
+            " (frames written before the checkpoint were removed; restore them, or start a new run with --restart 0 --force)"
+        }
+        _ => "",
+    };
+    Fail::new(exit, format!("{e}{hint}"))
+}
+
+/// What the run reached, for the [`Outcome`] even when it fails.
+#[derive(Debug, Default)]
+struct Reached {
+    step: Option<u64>,
+    time: Option<f64>,
+    end_time: Option<f64>,
+    checkpoint: Option<PathBuf>,
+    frames: u64,
+    steps_this_attempt: u64,
+}
+
+/// Runs one attempt of `spec` to its end (done, checkpointed, or failed) and returns how it
+/// ended. Never panics on bad input or I/O errors; every failure is an [`Outcome`] with its
+/// exit code and a message naming the file or field concerned.
+///
+/// Logs go to `spec.dir/log.jsonl` (JSON lines) and stderr (see [`crate::events`]) through a
+/// subscriber installed for the duration of the call on this thread. In job mode the
+/// attempt is recorded in the manifest (start, progress, latest checkpoint, end).
+pub fn run(spec: RunSpec, control: &Control) -> Outcome {
+    let t0 = spec.started;
+    let mut early: Option<Fail> = None;
+    if let Err(e) = std::fs::create_dir_all(&spec.dir) {
+        early = Some(Fail::new(
+            Exit::Io,
+            format!("cannot create run folder {}: {e}", spec.dir.display()),
+        ));
+    }
+    let log = match early {
+        None => match JsonLines::open(&spec.log_path()) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                early = Some(Fail::new(
+                    Exit::Io,
+                    format!(
+                        "cannot open {} for appending: {e}",
+                        spec.log_path().display()
+                    ),
+                ));
+                None
+            }
+        },
+        Some(_) => None,
+    };
+    let subscriber = events::subscriber(log, spec.stderr);
+    tracing::subscriber::with_default(subscriber, || {
+        let mut reached = Reached::default();
+        let attempt = match (&early, &spec.job) {
+            (None, Some(job)) => begin_attempt(job),
+            _ => Ok(None),
+        };
+        let result = match (early, attempt) {
+            (Some(f), _) => Err(f),
+            (None, Err(f)) => Err(f),
+            (None, Ok(attempt)) => {
+                let attempt_no = match attempt {
+                    Some(i) => i as u64 + 1,
+                    None => count_starts(&spec.log_path()) + 1,
+                };
+                with_pool(spec.threads, || {
+                    drive(&spec, control, attempt_no, &mut reached)
+                })
+                .and_then(|r| r)
+                .map(|ok| (ok, attempt))
+                .map_err(|f| (f, attempt))
+                .map_or_else(
+                    |(f, a)| {
+                        finish_attempt(&spec, a, f.exit, &f.msg, &reached);
+                        Err(f)
+                    },
+                    |((exit, why), a)| {
+                        finish_attempt(&spec, a, exit, &why, &reached);
+                        Ok((exit, why))
+                    },
+                )
+            }
+        };
+        let (exit, reason) = match result {
+            Ok(r) => r,
+            Err(f) => (f.exit, f.msg),
+        };
+        let wall_s = t0.elapsed().as_secs_f64();
+        let level_msg = format!("{exit}: {reason}");
+        if exit == Exit::Done || exit == Exit::Checkpointed {
+            info!(target: EV, event = "end", reason = %reason, exit_code = exit.code(),
+                step = reached.step.unwrap_or(0), time = reached.time.unwrap_or(f64::NAN),
+                steps_this_attempt = reached.steps_this_attempt, wall_s, "{level_msg}");
+        } else {
+            error!(target: EV, event = "end", reason = %reason, exit_code = exit.code(),
+                step = reached.step.unwrap_or(0), time = reached.time.unwrap_or(f64::NAN),
+                steps_this_attempt = reached.steps_this_attempt, wall_s,
+                last_checkpoint = reached.checkpoint.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+                "{level_msg}");
+            if let Some(c) = &reached.checkpoint {
+                info!("the last good checkpoint is kept: {}", c.display());
+            }
+        }
+        Outcome {
+            exit,
+            reason,
+            step: reached.step,
+            time: reached.time,
+            end_time: reached.end_time,
+            checkpoint: reached.checkpoint.clone(),
+            output_dir: spec.output_dir(),
+            frames: reached.frames,
+            wall_s,
+        }
+    })
+}
+
+fn begin_attempt(job: &spate_jobs::JobDir) -> Result<Option<usize>, Fail> {
+    let backend_id = match (
+        std::env::var("SLURM_ARRAY_JOB_ID"),
+        std::env::var("SLURM_ARRAY_TASK_ID"),
+    ) {
+        (Ok(a), Ok(t)) => Some(format!("{a}_{t}")),
+        _ => std::env::var("SLURM_JOB_ID").ok(),
+    };
+    let restart_count = std::env::var("SLURM_RESTART_COUNT")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    job.begin_attempt(
+        &spate_jobs::hostname(),
+        std::process::id(),
+        backend_id,
+        restart_count,
+    )
+    .map(Some)
+    .map_err(|e| {
+        Fail::new(
+            jobs_exit(&e),
+            format!("not starting job {}: {e}", job.path().display()),
+        )
+    })
+}
+
+fn finish_attempt(
+    spec: &RunSpec,
+    attempt: Option<usize>,
+    exit: Exit,
+    why: &str,
+    reached: &Reached,
+) {
+    let (Some(job), Some(i)) = (&spec.job, attempt) else {
+        return;
+    };
+    if let (Some(step), Some(time), Some(end_time)) = (reached.step, reached.time, reached.end_time)
+    {
+        if let Err(e) = job.set_progress(spate_jobs::Progress {
+            step,
+            time,
+            end_time,
+        }) {
+            warn!(
+                "cannot record progress in {}: {e}",
+                job.manifest_path().display()
+            );
+        }
+    }
+    if let Err(e) = job.end_attempt(i, exit.code(), why, reached.step, reached.time) {
+        warn!(
+            "cannot record the end of attempt {} in {}: {e}",
+            i + 1,
+            job.manifest_path().display()
+        );
+    }
+}
+
+fn count_starts(log: &Path) -> u64 {
+    std::fs::read_to_string(log)
+        .map(|t| {
+            t.lines()
+                .filter(|l| l.contains("\"event\":\"start\""))
+                .count() as u64
+        })
+        .unwrap_or(0)
+}
+
+fn with_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T, Fail> {
+    match threads {
+        None => Ok(f()),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n.max(1))
+                .build()
+                .map_err(|e| Fail::new(Exit::Io, format!("cannot start {n} threads: {e}")))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+fn drive(
+    spec: &RunSpec,
+    control: &Control,
+    attempt: u64,
+    reached: &mut Reached,
+) -> Result<(Exit, String), Fail> {
+    let scene =
+        Scene::from_path(&spec.scene).map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
+    let base = match spec.scene.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let hash = spate_scene::scene_hash(&scene, &base)
+        .map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
+    let sim = scene
+        .build(&base)
+        .map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
+    match sim {
+        Simulation::D1(run) => {
+            Driver::<1>::new(spec, control, &scene, hash, attempt)?.go(run, reached)
+        }
+        Simulation::D2(run) => {
+            Driver::<2>::new(spec, control, &scene, hash, attempt)?.go(run, reached)
+        }
+    }
+}
+
+/// The state of one attempt's loop.
+struct Driver<'a, const D: usize> {
+    spec: &'a RunSpec,
+    control: &'a Control,
+    scene: &'a Scene,
+    hash: [u8; 32],
+    attempt: u64,
+    store: CheckpointStore,
+    frames: Option<FrameWriter>,
+    /// Estimated seconds of one checkpoint write (the slowest recent one).
+    ckpt_est: f64,
+    /// Slowest recent step, seconds.
+    step_max: f64,
+    /// Step of the newest durable checkpoint of this attempt.
+    last_ckpt_step: Option<u64>,
+    last_ckpt_at: Instant,
+    next_sim_ckpt: u64,
+}
+
+impl<'a, const D: usize> Driver<'a, D> {
+    fn new(
+        spec: &'a RunSpec,
+        control: &'a Control,
+        scene: &'a Scene,
+        hash: [u8; 32],
+        attempt: u64,
+    ) -> Result<Self, Fail> {
+        Ok(Driver {
+            spec,
+            control,
+            scene,
+            hash,
+            attempt,
+            store: CheckpointStore::new(spec.checkpoints_dir(), spec.keep),
+            frames: None,
+            ckpt_est: 0.0,
+            step_max: 0.0,
+            last_ckpt_step: None,
+            last_ckpt_at: Instant::now(),
+            next_sim_ckpt: 0,
+        })
+    }
+
+    fn meta(&self, tag: &str, state: &State<D>) -> CheckpointMeta {
+        CheckpointMeta {
+            solver_version: SOLVER_VERSION.into(),
+            scene_hash: self.hash,
+            model_tag: tag.to_string(),
+            step: state.step,
+            time: state.time,
+        }
+    }
+
+    /// Loads the checkpoint to resume from (per the restart mode), or `None` for a new run.
+    fn choose_start(
+        &self,
+        expect: &Expect,
+    ) -> Result<Option<spate_checkpoint::Loaded<State<D>>>, Fail> {
+        let existing = self.store.list().map_err(|e| ckpt_fail(&e))?;
+        let dir = self.store.dir().display().to_string();
+        match self.spec.restart {
+            0 => {
+                if !existing.is_empty() {
+                    if !self.spec.force {
+                        let newest = existing
+                            .last()
+                            .map(|e| e.path.display().to_string())
+                            .unwrap_or_default();
+                        return Err(Fail::new(
+                            Exit::BadInput,
+                            format!(
+                                "restart mode 0 (new run) but {} checkpoint(s) exist in {dir} (newest {newest}); \
+                                 resume with --restart 1 or 2, or start over with --force (deletes them)",
+                                existing.len()
+                            ),
+                        ));
+                    }
+                    for e in &existing {
+                        std::fs::remove_file(&e.path).map_err(|err| {
+                            Fail::new(
+                                Exit::Io,
+                                format!(
+                                    "--force: cannot remove old checkpoint {}: {err}",
+                                    e.path.display()
+                                ),
+                            )
+                        })?;
+                    }
+                    warn!(
+                        "--force: removed {} old checkpoint(s) from {dir}",
+                        existing.len()
+                    );
+                }
+                Ok(None)
+            }
+            mode => {
+                let loaded = self
+                    .store
+                    .load_latest::<State<D>>(expect)
+                    .map_err(|e| ckpt_fail(&e))?;
+                if loaded.is_none() && mode == 1 {
+                    return Err(Fail::new(
+                        Exit::BadInput,
+                        format!("restart mode 1 (restart from a checkpoint) but there is no checkpoint in {dir}"),
+                    ));
+                }
+                Ok(loaded)
+            }
+        }
+    }
+
+    fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
+        let tag = fresh.solver.model().tag(D);
+        let expect = Expect::new(self.hash, tag.clone());
+        let end_time = fresh.solver.params().end_time;
+        let rho_w = fresh.solver.params().rho_w;
+        reached.end_time = Some(end_time);
+        let load_t = Instant::now();
+        let start = self.choose_start(&expect)?;
+        let write_frames = self.scene.output.csv;
+        let (mut solver, mut state, resumed_from): (Solver<D>, State<D>, Option<PathBuf>) =
+            match start {
+                None => (fresh.solver, fresh.state, None),
+                Some(loaded) => {
+                    for w in &loaded.warnings {
+                        warn!(target: EV, event = "checkpoint_fallback", "{w}");
+                    }
+                    if !loaded.warnings.is_empty() {
+                        self.quarantine_after(loaded.meta.step)?;
+                    }
+                    drop(fresh);
+                    let state = loaded.value;
+                    let solver = spate_scene::solver_for::<D>(self.scene, &state);
+                    let t = solver.model().tag(D);
+                    if t != tag {
+                        return Err(Fail::new(
+                            Exit::BadInput,
+                            format!(
+                                "checkpoint {} rebuilds as model {t} but the scene is model {tag}",
+                                loaded.path.display()
+                            ),
+                        ));
+                    }
+                    // Until a write is measured, a load is the best guess of a write's cost.
+                    self.ckpt_est = 2.0 * load_t.elapsed().as_secs_f64();
+                    (solver, state, Some(loaded.path))
+                }
+            };
+        reached.step = Some(state.step);
+        reached.time = Some(state.time);
+        reached.checkpoint = resumed_from.clone();
+        if resumed_from.is_some() {
+            self.last_ckpt_step = Some(state.step); // the state we resume from is durable
+        }
+        if let Some(every) = self.spec.checkpoint_every_sim {
+            self.next_sim_ckpt = (state.time / every).floor() as u64 + 1;
+        }
+
+        let particles = state.fluid.len();
+        info!(target: EV, event = "start", attempt = self.attempt,
+            resumed_from = resumed_from.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+            step = state.step, time = state.time, end_time, particles,
+            dimension = D as u64, model = %tag, restart = self.spec.restart as u64,
+            threads = rayon::current_num_threads() as u64,
+            budget_s = self.spec.budget.map(|b| b.as_secs_f64()).unwrap_or(f64::NAN),
+            scene = %self.spec.scene.display(), dir = %self.spec.dir.display(),
+            host = %spate_jobs::hostname(), pid = std::process::id() as u64,
+            "attempt {} {} {} ({particles} particles, {D}-D, {tag}) at step {}, t = {} of {end_time} s",
+            self.attempt,
+            if resumed_from.is_some() { "resumes" } else { "starts" },
+            self.spec.scene.display(),
+            state.step, state.time);
+        self.control.notify(Notice::Start {
+            step: state.step,
+            time: state.time,
+            end_time,
+            resumed_from: resumed_from.clone(),
+        });
+
+        if write_frames {
+            let next = if resumed_from.is_some() {
+                state.next_output
+            } else {
+                0
+            };
+            self.frames =
+                Some(FrameWriter::open(self.spec.output_dir(), next).map_err(|e| output_fail(&e))?);
+        }
+        reached.frames = state.next_output;
+        if resumed_from.is_none() {
+            // A new run: frame 0 at t = 0 and a first checkpoint (which also measures the
+            // write time the budget must reserve).
+            self.frame(&state, rho_w)?;
+            self.checkpoint(&tag, &state, "initial", reached)?;
+        }
+        if state.time >= end_time {
+            return Ok((
+                Exit::Done,
+                "end time reached (the newest checkpoint is already at the end)".into(),
+            ));
+        }
+
+        let mut last_prog = Instant::now();
+        let (mut prog_step, mut prog_time) = (state.step, state.time);
+        loop {
+            if let Some(sig) = self.control.stop_requested() {
+                let why = format!("{} received", signal_name(sig));
+                self.checkpoint(&tag, &state, "signal", reached)?;
+                return Ok((Exit::Checkpointed, why));
+            }
+            if let Some(budget) = self.spec.budget {
+                let elapsed = self.spec.started.elapsed().as_secs_f64();
+                let left = budget.as_secs_f64() - elapsed;
+                if left <= self.reserve(budget) {
+                    let why = format!(
+                        "wall-clock budget: {left:.1} s left of {:.0} s, reserving {:.2} s for the checkpoint",
+                        budget.as_secs_f64(),
+                        self.reserve(budget)
+                    );
+                    self.checkpoint(&tag, &state, "budget", reached)?;
+                    return Ok((Exit::Checkpointed, why));
+                }
+            }
+
+            let ts = Instant::now();
+            let report = match solver.step(&mut state) {
+                Ok(r) => r,
+                Err(e) => {
+                    return Err(Fail::new(
+                        Exit::Numerical,
+                        format!("numerical failure: {e}"),
+                    ));
+                }
+            };
+            let step_s = ts.elapsed().as_secs_f64();
+            self.step_max = step_s.max(self.step_max * 0.99);
+            reached.steps_this_attempt += 1;
+            reached.step = Some(state.step);
+            reached.time = Some(state.time);
+            if report.nr_not_converged > 0 {
+                warn!(target: EV, event = "nr_not_converged", step = state.step, time = state.time,
+                    particles = report.nr_not_converged as u64,
+                    "step {}: the depth solve did not converge for {} particle(s)", state.step, report.nr_not_converged);
+            }
+            if self.control.has_observer() {
+                self.control.notify(Notice::Step {
+                    step: state.step,
+                    time: state.time,
+                    end_time,
+                    dt: report.dt,
+                    particles: state.fluid.len(),
+                });
+            }
+            if let Some(k) = report.output {
+                debug_assert_eq!(k + 1, state.next_output);
+                self.frame(&state, rho_w)?;
+                reached.frames = state.next_output;
+            }
+            if report.finished {
+                self.checkpoint(&tag, &state, "final", reached)?;
+                self.progress(
+                    &state,
+                    end_time,
+                    report.dt,
+                    &mut last_prog,
+                    &mut prog_step,
+                    &mut prog_time,
+                    true,
+                );
+                return Ok((
+                    Exit::Done,
+                    format!("end time {end_time} s reached at step {}", state.step),
+                ));
+            }
+            let mut due = None;
+            if let Some(every) = self.spec.checkpoint_every_wall {
+                if self.last_ckpt_at.elapsed() >= every {
+                    due = Some("interval-wall");
+                }
+            }
+            if let Some(every) = self.spec.checkpoint_every_sim {
+                if state.time >= self.next_sim_ckpt as f64 * every {
+                    due = Some("interval-sim");
+                }
+            }
+            if let Some(why) = due {
+                self.checkpoint(&tag, &state, why, reached)?;
+            }
+            if last_prog.elapsed() >= self.spec.progress_every {
+                self.progress(
+                    &state,
+                    end_time,
+                    report.dt,
+                    &mut last_prog,
+                    &mut prog_step,
+                    &mut prog_time,
+                    false,
+                );
+            }
+        }
+    }
+
+    /// Seconds kept in hand at the end of the budget: the slowest recent checkpoint write
+    /// (×1.5), the slowest recent step (a step in progress cannot be cut short) and a margin
+    /// of 1 % of the budget, at least 0.25 s and at most 60 s.
+    fn reserve(&self, budget: Duration) -> f64 {
+        let margin = (budget.as_secs_f64() * 0.01).clamp(0.25, 60.0);
+        1.5 * self.ckpt_est + self.step_max + margin
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn progress(
+        &self,
+        state: &State<D>,
+        end_time: f64,
+        dt: f64,
+        last: &mut Instant,
+        last_step: &mut u64,
+        last_time: &mut f64,
+        final_: bool,
+    ) {
+        let wall = last.elapsed().as_secs_f64().max(1e-9);
+        let particles = state.fluid.len();
+        let dsteps = state.step.saturating_sub(*last_step);
+        let rate = dsteps as f64 * particles as f64 / wall;
+        let sim_rate = (state.time - *last_time) / wall;
+        let eta_s = if final_ {
+            0.0
+        } else if sim_rate > 0.0 {
+            (end_time - state.time) / sim_rate
+        } else {
+            f64::NAN
+        };
+        let budget_left_s = self
+            .spec
+            .budget
+            .map(|b| b.as_secs_f64() - self.spec.started.elapsed().as_secs_f64())
+            .unwrap_or(f64::NAN);
+        let mass = state.total_mass();
+        info!(target: EV, event = "progress", step = state.step, time = state.time, end_time, dt,
+            particles = particles as u64, mass, removed_mass = state.ledger.removed_mass(),
+            rate, steps_per_s = dsteps as f64 / wall, eta_s, budget_left_s,
+            "step {} t = {:.4} / {end_time} s ({:.1} %), dt = {dt:.3e} s, {particles} particles, {:.3e} particle-steps/s, ETA {}",
+            state.step, state.time, 100.0 * state.time / end_time, rate,
+            if eta_s.is_finite() { spate_jobs::format_duration(eta_s.round() as u64) } else { "?".into() });
+        if let Some(job) = &self.spec.job {
+            if let Err(e) = job.set_progress(spate_jobs::Progress {
+                step: state.step,
+                time: state.time,
+                end_time,
+            }) {
+                warn!(
+                    "cannot record progress in {}: {e}",
+                    job.manifest_path().display()
+                );
+            }
+        }
+        *last = Instant::now();
+        *last_step = state.step;
+        *last_time = state.time;
+    }
+
+    fn frame(&mut self, state: &State<D>, rho_w: f64) -> Result<(), Fail> {
+        let Some(w) = self.frames.as_mut() else {
+            return Ok(());
+        };
+        let index = w.next_frame();
+        let frame = frame_of(state, rho_w);
+        let entry = w.write(&frame).map_err(|e| output_fail(&e))?;
+        let path = w.dir().join(&entry.path);
+        tracing::debug!("frame {index} at t = {} s: {}", state.time, path.display());
+        self.control.notify(Notice::Frame { index, path });
+        Ok(())
+    }
+
+    fn checkpoint(
+        &mut self,
+        tag: &str,
+        state: &State<D>,
+        why: &str,
+        reached: &mut Reached,
+    ) -> Result<(), Fail> {
+        if self.last_ckpt_step == Some(state.step) {
+            return Ok(()); // this very state is already durable
+        }
+        let meta = self.meta(tag, state);
+        let t = Instant::now();
+        let saved = match self.store.save(&meta, state) {
+            Ok(s) => s,
+            Err(CheckpointError::Rotate {
+                saved,
+                path,
+                source,
+            }) => {
+                warn!(target: EV, event = "rotation_failed", file = %path.display(),
+                    "checkpoint {} is durable, but the old checkpoint {} could not be removed: {source}",
+                    saved.display(), path.display());
+                let bytes = std::fs::metadata(&saved).map(|m| m.len()).unwrap_or(0);
+                spate_checkpoint::Saved {
+                    path: saved,
+                    bytes,
+                    removed: Vec::new(),
+                }
+            }
+            Err(e) if e.is_io() => {
+                return Err(Fail::new(
+                    Exit::Io,
+                    format!("checkpoint of step {} failed: {e}", state.step),
+                ));
+            }
+            Err(e) => {
+                return Err(Fail::new(
+                    Exit::Numerical,
+                    format!("checkpoint of step {} failed: {e}", state.step),
+                ));
+            }
+        };
+        let seconds = t.elapsed().as_secs_f64();
+        self.ckpt_est = seconds.max(0.7 * self.ckpt_est);
+        self.last_ckpt_step = Some(state.step);
+        self.last_ckpt_at = Instant::now();
+        if let Some(every) = self.spec.checkpoint_every_sim {
+            self.next_sim_ckpt = (state.time / every).floor() as u64 + 1;
+        }
+        reached.checkpoint = Some(saved.path.clone());
+        let mb = saved.bytes as f64 / 1e6;
+        info!(target: EV, event = "checkpoint", file = %saved.path.display(), bytes = saved.bytes, seconds,
+            step = state.step, time = state.time, reason = why,
+            mb_per_s = mb / seconds.max(1e-9),
+            "checkpoint {} ({mb:.2} MB in {seconds:.3} s, {why})", saved.path.display());
+        if let Some(job) = &self.spec.job {
+            let name = saved
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            if let Err(e) = job.set_latest_checkpoint(&name, state.step, state.time) {
+                warn!(
+                    "cannot record the checkpoint in {}: {e}",
+                    job.manifest_path().display()
+                );
+            }
+        }
+        self.control.notify(Notice::Checkpoint {
+            path: saved.path,
+            bytes: saved.bytes,
+            seconds,
+        });
+        Ok(())
+    }
+
+    /// After a fallback, renames the damaged newer checkpoints to `<name>.damaged` (kept for
+    /// inspection, ignored by loading), so that this run's new checkpoints are not mixed
+    /// with them.
+    fn quarantine_after(&self, step: u64) -> Result<(), Fail> {
+        for e in self.store.list().map_err(|e| ckpt_fail(&e))? {
+            if e.step > step {
+                let mut to = e.path.clone().into_os_string();
+                to.push(".damaged");
+                std::fs::rename(&e.path, &to).map_err(|err| {
+                    Fail::new(
+                        Exit::Io,
+                        format!(
+                            "cannot move damaged checkpoint {} aside: {err}",
+                            e.path.display()
+                        ),
+                    )
+                })?;
+                warn!(target: EV, event = "checkpoint_quarantined", file = %e.path.display(),
+                    "damaged checkpoint {} moved aside to {}", e.path.display(), PathBuf::from(&to).display());
+            }
+        }
+        Ok(())
+    }
+}

@@ -116,11 +116,16 @@ pub fn read_manifest(path: &Path) -> Result<Manifest> {
     File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
         .map_err(|e| JobsError::io("read", path, e))?;
-    let damaged = |e: serde_json::Error| JobsError::Damaged {
-        path: path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
+    let damaged = |e: serde_json::Error| {
+        // serde_json ends its message with " at line L column C": we print those ourselves.
+        let full = e.to_string();
+        let suffix = format!(" at line {} column {}", e.line(), e.column());
+        JobsError::Damaged {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: full.strip_suffix(&suffix).unwrap_or(&full).to_string(),
+        }
     };
     if let Ok(p) = serde_json::from_slice::<VersionProbe>(&bytes) {
         if p.schema_version > SCHEMA_VERSION {

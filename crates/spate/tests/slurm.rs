@@ -231,6 +231,7 @@ fn usr1_requeues_until_the_attempt_cap() {
             .success());
     }
     let m = e.wait_state(&id, JobState::Failed, 60);
+    eprintln!("attempt cap under Slurm:\n{}", describe(&m));
     assert_eq!(m.attempts.len(), 2, "{}", describe(&m));
     assert!(
         m.state_reason
@@ -296,6 +297,7 @@ fn four_scene_array() {
         "--json",
     ]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let t0 = Instant::now();
     let ids: Vec<String> = v["ids"]
         .as_array()
         .unwrap()
@@ -314,6 +316,10 @@ fn four_scene_array() {
             Some(expected_acc(20 + 10 * i as u64))
         );
     }
+    eprintln!(
+        "4-task array {array}: all done {:.1} s after submit",
+        t0.elapsed().as_secs_f64()
+    );
 }
 
 /// The real worker under Slurm: a seed scene longer than its slot is signalled, checkpoints,

@@ -108,6 +108,8 @@ pub fn run(store: &Store, a: SubmitArgs) -> Result<ExitCode, CliError> {
     };
     if kind == BackendKind::Slurm {
         slurm::check_sbatch()?;
+        // The batch script needs the worker's absolute path: fail before creating any job.
+        crate::util::worker_binary()?;
     }
     let array = scenes.len() > 1;
     let mut dirs = Vec::new();

@@ -82,6 +82,8 @@ struct Outcome {
     samples: usize,
     steps: u64,
     particle_steps: u64,
+    /// Identical runs timed (particle-steps and times are totals over them).
+    repeats: u32,
     time: Elapsed,
     t_end: f64,
     nr_not_converged: u64,
@@ -176,21 +178,42 @@ fn spacings(scene: &Scene) -> String {
     v.join("/")
 }
 
-/// What the stepping loop counted.
+/// Short runs are repeated until the timed total reaches this many seconds...
+const MIN_TIMED_S: f64 = 1.0;
+/// ...or this many repetitions.
+const MAX_REPEATS: u32 = 200;
+
+/// What the stepping loop counted (steps and NR failures of one run; particle-steps and
+/// times summed over `repeats` identical runs).
 struct Stepped {
     steps: u64,
     particle_steps: u64,
     nr_not_converged: u64,
     time: Elapsed,
+    repeats: u32,
+}
+
+impl Stepped {
+    /// Add the cost of one more identical run.
+    fn add(&mut self, other: &Stepped) {
+        self.particle_steps += other.particle_steps;
+        self.time.wall += other.time.wall;
+        self.time.cpu += other.time.cpu;
+        self.repeats += other.repeats;
+    }
 }
 
 /// Step `run` until output number `stop_output` is reached (or the end of the scene).
-fn step_until<const D: usize>(run: &mut Run<D>, stop_output: Option<u64>) -> anyhow::Result<Stepped> {
+fn step_until<const D: usize>(
+    run: &mut Run<D>,
+    stop_output: Option<u64>,
+) -> anyhow::Result<Stepped> {
     let mut s = Stepped {
         steps: 0,
         particle_steps: 0,
         nr_not_converged: 0,
         time: Elapsed::default(),
+        repeats: 1,
     };
     let clock = Stopwatch::start();
     loop {
@@ -219,13 +242,19 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
     });
     if let Some(t) = case.t_compare {
         if scene.time.end < t {
-            bail!("{}: scene ends at {} s, before {t} s", case.name, scene.time.end);
+            bail!(
+                "{}: scene ends at {} s, before {t} s",
+                case.name,
+                scene.time.end
+            );
         }
     }
-    let sim = scene
-        .build(dir)
-        .with_context(|| format!("cannot build {} at spacing ×{factor}", case.name))?;
     let rho_w = scene.physics.rho_w;
+    let build = || {
+        scene
+            .build(dir)
+            .with_context(|| format!("cannot build {} at spacing ×{factor}", case.name))
+    };
     let outcome = |stepped: Stepped, particles: usize, t_end: f64, removed: u64| Outcome {
         case: case.name,
         factor,
@@ -234,6 +263,7 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
         samples: 0,
         steps: stepped.steps,
         particle_steps: stepped.particle_steps,
+        repeats: stepped.repeats,
         time: stepped.time,
         t_end,
         nr_not_converged: stepped.nr_not_converged,
@@ -242,10 +272,20 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
         velocity: ErrorNorms::from_pairs(std::iter::empty()),
         profile: Vec::new(),
     };
-    match sim {
+    match build()? {
         Simulation::D1(mut run) => {
             let n0 = run.state.fluid.len();
-            let stepped = step_until(&mut run, stop_output)?;
+            let mut stepped = step_until(&mut run, stop_output)?;
+            // A 1-D run takes milliseconds: repeat it (same bits every time) until the timed
+            // total is long enough to be measured, and report the totals.
+            while stepped.time.wall < MIN_TIMED_S && stepped.repeats < MAX_REPEATS {
+                let Simulation::D1(mut again) = build()? else {
+                    bail!("{}: dimension changed", case.name);
+                };
+                let more = step_until(&mut again, stop_output)?;
+                stepped.add(&more);
+                run = again;
+            }
             let st = &run.state;
             let t = st.time;
             let (lo, hi) = case.window.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -274,7 +314,16 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
                 .map(|&i| {
                     let x = st.fluid.x[i][0];
                     let (d, u) = (st.fluid.rho[i] / rho_w, st.fluid.v[i][0]);
-                    [x, 0.0, d, exact.depth(x, t), u, 0.0, exact.velocity(x, t), 0.0]
+                    [
+                        x,
+                        0.0,
+                        d,
+                        exact.depth(x, t),
+                        u,
+                        0.0,
+                        exact.velocity(x, t),
+                        0.0,
+                    ]
                 })
                 .collect();
             Ok(o)
@@ -299,7 +348,10 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
             let speed = (ve[0] * ve[0] + ve[1] * ve[1]).sqrt();
             o.velocity = ErrorNorms::from_pairs((0..n).map(|i| {
                 let v = st.fluid.v[i];
-                (((v[0] - ve[0]).powi(2) + (v[1] - ve[1]).powi(2)).sqrt(), 0.0)
+                (
+                    ((v[0] - ve[0]).powi(2) + (v[1] - ve[1]).powi(2)).sqrt(),
+                    0.0,
+                )
             }));
             // from_pairs with exact 0 gives absolute norms; make them relative to |v_e|
             o.velocity.rel_l1 = o.velocity.l1 / speed;
@@ -308,7 +360,16 @@ fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result
                 .map(|i| {
                     let (x, v) = (st.fluid.x[i], st.fluid.v[i]);
                     let d = st.fluid.rho[i] / rho_w;
-                    [x[0], x[1], d, th.depth_at(x[0], x[1], t), v[0], v[1], ve[0], ve[1]]
+                    [
+                        x[0],
+                        x[1],
+                        d,
+                        th.depth_at(x[0], x[1], t),
+                        v[0],
+                        v[1],
+                        ve[0],
+                        ve[1],
+                    ]
                 })
                 .collect();
             Ok(o)
@@ -328,19 +389,29 @@ fn write_profile(out: &Path, o: &Outcome) -> anyhow::Result<PathBuf> {
         .collect();
     write_csv(
         &path,
-        &["x", "y", "depth", "depth_exact", "u", "v", "u_exact", "v_exact"],
+        &[
+            "x",
+            "y",
+            "depth",
+            "depth_exact",
+            "u",
+            "v",
+            "u_exact",
+            "v_exact",
+        ],
         &rows,
     )?;
     Ok(path)
 }
 
-const HEADER: [&str; 15] = [
+const HEADER: [&str; 16] = [
     "case",
     "spacing x",
     "dx (m)",
     "particles",
     "compared",
     "steps",
+    "runs",
     "wall s",
     "CPU s",
     "p-steps/s",
@@ -360,8 +431,9 @@ fn row(o: &Outcome) -> Vec<String> {
         o.particles.to_string(),
         o.samples.to_string(),
         o.steps.to_string(),
-        format!("{:.3}", o.time.wall),
-        format!("{:.3}", o.time.cpu),
+        o.repeats.to_string(),
+        format!("{:.3}", o.time.wall / f64::from(o.repeats)),
+        format!("{:.3}", o.time.cpu / f64::from(o.repeats)),
         sci(o.rate_wall()),
         sci(o.rate_cpu()),
         pct(o.depth.rel_l1),
@@ -372,16 +444,17 @@ fn row(o: &Outcome) -> Vec<String> {
     ]
 }
 
-const CSV_HEADER: [&str; 20] = [
+const CSV_HEADER: [&str; 21] = [
     "case",
     "spacing_factor",
     "spacing_m",
     "particles",
     "compared",
     "steps",
-    "particle_steps",
-    "wall_s",
-    "cpu_s",
+    "runs",
+    "particle_steps_total",
+    "wall_s_total",
+    "cpu_s_total",
     "particle_steps_per_s",
     "particle_steps_per_cpu_s",
     "depth_rel_l1",
@@ -403,6 +476,7 @@ fn csv_row(o: &Outcome) -> Vec<String> {
         o.particles.to_string(),
         o.samples.to_string(),
         o.steps.to_string(),
+        o.repeats.to_string(),
         o.particle_steps.to_string(),
         format!("{:.6}", o.time.wall),
         format!("{:.6}", o.time.cpu),
@@ -442,7 +516,11 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     println!(
         "accuracy benchmark: {} threads{}{}; only the stepping loop is timed",
         threads,
-        if opts.threads.is_some() { " (--threads)" } else { "" },
+        if opts.threads.is_some() {
+            " (--threads)"
+        } else {
+            ""
+        },
         if opts.quick { "; --quick" } else { "" }
     );
     let mut results: Vec<Outcome> = Vec::new();
@@ -452,16 +530,17 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             continue;
         }
         let path = opts.jobs.join(format!("{}.json", case.name));
-        let scene = Scene::from_path(&path).with_context(|| format!("cannot load {}", path.display()))?;
+        let scene =
+            Scene::from_path(&path).with_context(|| format!("cannot load {}", path.display()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         for &f in &case.factors {
             eprint!("  running {} at spacing ×{f} ... ", case.name);
             let o = run_one(&case, &scene, dir, f)?;
             eprintln!(
-                "{} particles, {} steps, {:.2} s, L1 {} %",
+                "{} particles, {} steps, {:.2} s per run, L1 {} %",
                 o.particles,
                 o.steps,
-                o.time.wall,
+                o.time.wall / f64::from(o.repeats),
                 pct(o.depth.rel_l1)
             );
             if opts.dump {
@@ -484,8 +563,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     print!("{}", reference_lines());
     if let Some(o) = results
         .iter()
-        .filter(|o| o.case == "thacker-2d" && o.factor == 1.0)
-        .last()
+        .rfind(|o| o.case == "thacker-2d" && o.factor == 1.0)
     {
         println!(
             "Seed Thacker case here: {} particles, {} particle-steps per CPU-second = {:.2}× the Fortran rate per core, \
@@ -538,9 +616,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         &png,
         &series,
         &SpeedErrorOptions {
-            title: format!(
-                "Spate: speed vs error, spacing ×2 → finer ({threads} threads)"
-            ),
+            title: format!("Spate: speed vs error, spacing ×2 → finer ({threads} threads)"),
             x_label: Some("particle-steps per wall-clock second".into()),
             y_label: Some("relative L1 depth error".into()),
             ..Default::default()

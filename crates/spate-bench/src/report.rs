@@ -7,10 +7,7 @@ use std::path::Path;
 /// Print the exact command, the machine facts that matter for timings, and the commit.
 pub fn print_header() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    println!(
-        "$ cargo run --release -p spate-bench -- {}",
-        args.join(" ")
-    );
+    println!("$ cargo run --release -p spate-bench -- {}", args.join(" "));
     let threads = rayon::current_num_threads();
     let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
     let load = crate::cpu::load_average().unwrap_or_else(|| "?".into());
@@ -25,7 +22,13 @@ pub fn print_header() {
     };
     let mut commit = git(&["rev-parse", "--short", "HEAD"]).unwrap_or_else(|| "?".into());
     // the solver as built may differ from the commit: say which solver crates were modified
-    if let Some(dirty) = git(&["status", "--porcelain", "--", "../spate-sph", "../spate-scene"]) {
+    if let Some(dirty) = git(&[
+        "status",
+        "--porcelain",
+        "--",
+        "../spate-sph",
+        "../spate-scene",
+    ]) {
         if !dirty.is_empty() {
             commit.push_str(" + uncommitted changes in spate-sph/spate-scene");
         }

@@ -60,7 +60,10 @@ fn scene(spacing: f64) -> anyhow::Result<Scene> {
             "v": [0.0, 0.0, 0.0, 0.0]
         }]
     });
-    Ok(Scene::from_json(&json.to_string(), Path::new("<scaling scene>"))?)
+    Ok(Scene::from_json(
+        &json.to_string(),
+        Path::new("<scaling scene>"),
+    )?)
 }
 
 /// One measured configuration.
@@ -99,7 +102,11 @@ fn frame_of(run: &Run<2>, rho_w: f64) -> Frame {
         .with("depth", col(&|i| f.rho[i] / rho_w))
         .with("h", col(&|i| f.h[i]))
         .with("mass", col(&|i| f.mass[i]))
-        .with("elevation", col(&|i| f.bed[i]))
+        .with(
+            "elevation",
+            // a flat bed carries no per-particle bed column
+            col(&|i| f.bed.get(i).copied().unwrap_or(run.state.flat_elevation)),
+        )
 }
 
 fn measure(
@@ -110,7 +117,9 @@ fn measure(
     scratch: &Path,
 ) -> anyhow::Result<Measured> {
     let sc = scene(spacing)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     pool.install(|| {
         let built = Stopwatch::start();
         let Simulation::D2(mut run) = sc.build(Path::new("."))? else {

@@ -7,7 +7,13 @@ fn bits<const D: usize>(run: &spate_scene::Run<D>) -> Vec<u64> {
     let f = &run.state.fluid;
     let mut out: Vec<u64> = Vec::new();
     for i in 0..f.len() {
-        out.extend(f.x[i].iter().chain(f.v[i].iter()).chain(f.v_half[i].iter()).map(|c| c.to_bits()));
+        out.extend(
+            f.x[i]
+                .iter()
+                .chain(f.v[i].iter())
+                .chain(f.v_half[i].iter())
+                .map(|c| c.to_bits()),
+        );
         out.extend([f.rho[i], f.h[i], f.alpha[i], f.mass[i]].map(f64::to_bits));
     }
     out.push(run.state.time.to_bits());
@@ -16,7 +22,11 @@ fn bits<const D: usize>(run: &spate_scene::Run<D>) -> Vec<u64> {
 }
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
 }
 
 #[test]
@@ -36,7 +46,10 @@ fn two_dimensional_run_is_thread_count_independent() {
             bits(&run)
         })
     };
-    assert!(dry(1) == dry(2), "1 and 2 threads differ on the dry-bed dam break");
+    assert!(
+        dry(1) == dry(2),
+        "1 and 2 threads differ on the dry-bed dam break"
+    );
 }
 
 #[test]

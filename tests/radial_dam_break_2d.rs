@@ -19,7 +19,8 @@ fn radial_dam_break_matches_radial_reference() {
             if k == 2 || k == 4 {
                 let t = r.state.time;
                 let f = &r.state.fluid;
-                let radius = |i: usize| ((f.x[i][0] - 12.0).powi(2) + (f.x[i][1] - 12.0).powi(2)).sqrt();
+                let radius =
+                    |i: usize| ((f.x[i][0] - 12.0).powi(2) + (f.x[i][1] - 12.0).powi(2)).sqrt();
                 // compare inside the wet region of the reference (the front itself is a
                 // truncated kernel sum in SPH, see the dry dam break)
                 let norms = ErrorNorms::from_pairs((0..f.len()).filter_map(|i| {
@@ -29,7 +30,9 @@ fn radial_dam_break_matches_radial_reference() {
                 // symmetry: depth spread among particles at about the same radius
                 let mut by_ring = std::collections::BTreeMap::<i64, (f64, f64)>::new();
                 for i in 0..f.len() {
-                    let e = by_ring.entry((radius(i) / 0.25) as i64).or_insert((f64::MAX, f64::MIN));
+                    let e = by_ring
+                        .entry((radius(i) / 0.25) as i64)
+                        .or_insert((f64::MAX, f64::MIN));
                     e.0 = e.0.min(depth(r, i));
                     e.1 = e.1.max(depth(r, i));
                 }
@@ -44,5 +47,8 @@ fn radial_dam_break_matches_radial_reference() {
     }
     assert!(results.len() == 2);
     assert!(results[0].1 < 0.032 && results[1].1 < 0.03, "{results:?}");
-    assert!(results.iter().all(|r| r.2 < 0.1), "not radially symmetric: {results:?}");
+    assert!(
+        results.iter().all(|r| r.2 < 0.1),
+        "not radially symmetric: {results:?}"
+    );
 }

@@ -21,7 +21,8 @@ fn thacker(factor: f64) -> Result {
     let mut run = build2(&s);
     let n0 = run.state.fluid.len();
     let m0 = run.state.total_mass();
-    let (mut worst_l1, mut worst_speed, mut worst_centre, mut l1_end) = (0.0f64, 0.0f64, 0.0f64, 0.0);
+    let (mut worst_l1, mut worst_speed, mut worst_centre, mut l1_end) =
+        (0.0f64, 0.0f64, 0.0f64, 0.0);
     let mut worst_shore = 0.0f64;
     run_to_output(&mut run, 20, |r, rep| {
         if rep.output.is_none() {
@@ -34,15 +35,26 @@ fn thacker(factor: f64) -> Result {
         );
         // velocity is uniform in the exact solution: compare the mass-weighted mean
         let m: f64 = f.mass.iter().sum();
-        let mean = f.v.iter().zip(&f.mass).fold(nalgebra::Vector2::zeros(), |a, (v, mi)| a + v * *mi) / m;
+        let mean =
+            f.v.iter()
+                .zip(&f.mass)
+                .fold(nalgebra::Vector2::zeros(), |a, (v, mi)| a + v * *mi)
+                / m;
         let ue = exact.uniform_velocity(t);
         let speed_err = ((mean[0] - ue[0]).powi(2) + (mean[1] - ue[1]).powi(2)).sqrt();
         // shoreline: the wet disc's centre is the volume centroid of the lens
-        let c = f.x.iter().zip(&f.mass).fold(nalgebra::Vector2::zeros(), |a, (x, mi)| a + x * *mi) / m;
+        let c =
+            f.x.iter()
+                .zip(&f.mass)
+                .fold(nalgebra::Vector2::zeros(), |a, (x, mi)| a + x * *mi)
+                / m;
         let ce = exact.wet_centre(t);
         let centre_err = ((c[0] - ce[0]).powi(2) + (c[1] - ce[1]).powi(2)).sqrt();
         // shoreline radius: the outermost particle's distance from the exact wet centre
-        let reach = f.x.iter().map(|x| ((x[0] - ce[0]).powi(2) + (x[1] - ce[1]).powi(2)).sqrt()).fold(0.0, f64::max);
+        let reach =
+            f.x.iter()
+                .map(|x| ((x[0] - ce[0]).powi(2) + (x[1] - ce[1]).powi(2)).sqrt())
+                .fold(0.0, f64::max);
         worst_shore = worst_shore.max((reach - exact.wet_radius()).abs());
         worst_l1 = worst_l1.max(norms.rel_l1);
         worst_speed = worst_speed.max(speed_err);
@@ -50,10 +62,25 @@ fn thacker(factor: f64) -> Result {
         l1_end = norms.rel_l1;
         assert!(all_finite(r));
     });
-    assert!((run.state.time - exact.period()).abs() < 0.01, "ran to {}", run.state.time);
-    assert_eq!(run.state.fluid.len(), n0, "no particle may be lost in the closed basin");
+    assert!(
+        (run.state.time - exact.period()).abs() < 0.01,
+        "ran to {}",
+        run.state.time
+    );
+    assert_eq!(
+        run.state.fluid.len(),
+        n0,
+        "no particle may be lost in the closed basin"
+    );
     assert_eq!(run.state.total_mass(), m0, "mass must be conserved exactly");
-    Result { l1_end, worst_l1, worst_speed_err: worst_speed, worst_centre_err: worst_centre, worst_shore_err: worst_shore, particles: n0 }
+    Result {
+        l1_end,
+        worst_l1,
+        worst_speed_err: worst_speed,
+        worst_centre_err: worst_centre,
+        worst_shore_err: worst_shore,
+        particles: n0,
+    }
 }
 
 #[test]
@@ -69,9 +96,30 @@ fn thacker_full_period_depth_velocity_and_shoreline() {
     }
     // the original Fortran reaches 0.13 % at one period at 50 m
     assert!(base.l1_end < 1.0e-3, "L1 at one period {:.4e}", base.l1_end);
-    assert!(base.worst_l1 < 1.2e-3, "worst L1 over the period {:.4e}", base.worst_l1);
-    assert!(base.worst_speed_err < 0.005, "mean velocity off by {}", base.worst_speed_err);
-    assert!(base.worst_centre_err < 1.0, "wet-disc centre off by {} m", base.worst_centre_err);
-    assert!(base.worst_shore_err < 50.0, "shoreline radius off by {} m (spacing 50 m)", base.worst_shore_err);
-    assert!(base.l1_end < 0.7 * coarse.l1_end, "error must shrink: {:.4e} → {:.4e}", coarse.l1_end, base.l1_end);
+    assert!(
+        base.worst_l1 < 1.2e-3,
+        "worst L1 over the period {:.4e}",
+        base.worst_l1
+    );
+    assert!(
+        base.worst_speed_err < 0.005,
+        "mean velocity off by {}",
+        base.worst_speed_err
+    );
+    assert!(
+        base.worst_centre_err < 1.0,
+        "wet-disc centre off by {} m",
+        base.worst_centre_err
+    );
+    assert!(
+        base.worst_shore_err < 50.0,
+        "shoreline radius off by {} m (spacing 50 m)",
+        base.worst_shore_err
+    );
+    assert!(
+        base.l1_end < 0.7 * coarse.l1_end,
+        "error must shrink: {:.4e} → {:.4e}",
+        coarse.l1_end,
+        base.l1_end
+    );
 }

@@ -80,5 +80,8 @@ pub fn depth<const D: usize>(run: &Run<D>, i: usize) -> f64 {
 pub fn all_finite<const D: usize>(run: &Run<D>) -> bool {
     let f = &run.state.fluid;
     f.rho.iter().chain(&f.h).all(|v| v.is_finite())
-        && f.x.iter().chain(&f.v).all(|p| p.iter().all(|c| c.is_finite()))
+        && f.x
+            .iter()
+            .chain(&f.v)
+            .all(|p| p.iter().all(|c| c.is_finite()))
 }

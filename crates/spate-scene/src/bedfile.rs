@@ -53,24 +53,40 @@ pub fn read<const D: usize>(path: &Path, out: &mut BottomParticles<D>) -> Result
         let mut v = [0.0f64; 6];
         for (k, f) in fields.iter().enumerate() {
             let x: f64 = f.parse().map_err(|_| {
-                err(line, format!("column {} ({}) is `{f}`, not a number", k + 1, names[k]))
+                err(
+                    line,
+                    format!("column {} ({}) is `{f}`, not a number", k + 1, names[k]),
+                )
             })?;
             if !x.is_finite() {
-                return Err(err(line, format!("column {} ({}) is not finite", k + 1, names[k])));
+                return Err(err(
+                    line,
+                    format!("column {} ({}) is not finite", k + 1, names[k]),
+                ));
             }
             v[k] = x;
         }
         let (n, h, a) = (v[D + 1], v[D + 2], v[D + 3]);
         if n < 0.0 {
-            return Err(err(line, format!("column {} (manning) = {n} must be ≥ 0", D + 2)));
+            return Err(err(
+                line,
+                format!("column {} (manning) = {n} must be ≥ 0", D + 2),
+            ));
         }
         if h <= 0.0 {
-            return Err(err(line, format!("column {} (h_b) = {h} must be > 0", D + 3)));
+            return Err(err(
+                line,
+                format!("column {} (h_b) = {h} must be > 0", D + 3),
+            ));
         }
         if a <= 0.0 {
-            return Err(err(line, format!("column {} ({}) = {a} must be > 0", D + 4, names[D + 3])));
+            return Err(err(
+                line,
+                format!("column {} ({}) = {a} must be > 0", D + 4, names[D + 3]),
+            ));
         }
-        out.x.push(Vector::<D>::from_iterator(v[..D].iter().copied()));
+        out.x
+            .push(Vector::<D>::from_iterator(v[..D].iter().copied()));
         out.elevation.push(v[D]);
         out.manning.push(n);
         out.h.push(h);
@@ -78,7 +94,10 @@ pub fn read<const D: usize>(path: &Path, out: &mut BottomParticles<D>) -> Result
     }
     if let Some((n, line)) = declared {
         if n != out.len() {
-            return Err(err(line, format!("declares {n} rows but the file has {}", out.len())));
+            return Err(err(
+                line,
+                format!("declares {n} rows but the file has {}", out.len()),
+            ));
         }
     }
     if out.is_empty() {

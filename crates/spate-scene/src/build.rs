@@ -4,8 +4,8 @@ use crate::error::SceneError;
 use crate::format::*;
 use spate_sph::kernel::w;
 use spate_sph::{
-    bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation,
-    State, Vector,
+    bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
+    Vector,
 };
 use std::path::Path;
 
@@ -85,7 +85,10 @@ struct Seed<const D: usize> {
 
 /// `Σ_k W(|k∘Δ|, h)·ΠΔ` over an infinite lattice with spacings `delta`.
 fn lattice_sum<const D: usize>(delta: [f64; D], h: f64) -> f64 {
-    let reach: Vec<i64> = delta.iter().map(|d| (2.0 * h / d).ceil() as i64 + 1).collect();
+    let reach: Vec<i64> = delta
+        .iter()
+        .map(|d| (2.0 * h / d).ceil() as i64 + 1)
+        .collect();
     let area: f64 = delta.iter().product();
     let mut sum = 0.0;
     if D == 1 {
@@ -112,7 +115,13 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
     let mut out = Vec::new();
     for region in &scene.fluid {
         match region {
-            FluidRegion::Block1d { from, to, spacing, surface, velocity } => {
+            FluidRegion::Block1d {
+                from,
+                to,
+                spacing,
+                surface,
+                velocity,
+            } => {
                 let (n, dx) = cells(to - from, *spacing);
                 let h0 = coef * dx;
                 let lattice = lattice_sum::<1>([dx], h0);
@@ -129,13 +138,23 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                     });
                 }
             }
-            FluidRegion::Block2d { origin, size, spacing, surface, u, v } => {
+            FluidRegion::Block2d {
+                origin,
+                size,
+                spacing,
+                surface,
+                u,
+                v,
+            } => {
                 let (nx, dx) = cells(size[0], *spacing);
                 let (ny, dy) = cells(size[1], *spacing);
                 let h0 = coef * 0.5 * (dx + dy);
                 let lattice = lattice_sum::<2>([dx, dy], h0);
                 let bilinear = |c: &[f64; 4], s: f64, t: f64| {
-                    (1.0 - s) * (1.0 - t) * c[0] + s * (1.0 - t) * c[1] + (1.0 - s) * t * c[2] + s * t * c[3]
+                    (1.0 - s) * (1.0 - t) * c[0]
+                        + s * (1.0 - t) * c[1]
+                        + (1.0 - s) * t * c[2]
+                        + s * t * c[3]
                 };
                 for j in 0..ny {
                     for i in 0..nx {
@@ -154,7 +173,13 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                     }
                 }
             }
-            FluidRegion::Circle { center, radius, spacing, surface, velocity } => {
+            FluidRegion::Circle {
+                center,
+                radius,
+                spacing,
+                surface,
+                velocity,
+            } => {
                 let rings = ((radius / spacing).round() as usize).max(1);
                 let dr = radius / rings as f64;
                 let h0 = coef * dr;
@@ -165,7 +190,8 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                     let area = 2.0 * std::f64::consts::PI * rk * dr / count as f64;
                     for q in 0..count {
                         // rotate every other ring by half a slot so rings do not line up radially
-                        let th = 2.0 * std::f64::consts::PI * (q as f64 + 0.5 * (k % 2) as f64) / count as f64;
+                        let th = 2.0 * std::f64::consts::PI * (q as f64 + 0.5 * (k % 2) as f64)
+                            / count as f64;
                         out.push(Seed {
                             x: vector(&[center[0] + rk * th.cos(), center[1] + rk * th.sin()]),
                             surface: *surface,
@@ -183,7 +209,12 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
 }
 
 /// Grid of bottom particles at cell centres of `[lo, hi]` with spacing about `spacing`.
-fn bed_grid<const D: usize>(lo: &[f64], hi: &[f64], spacing: f64, mut f: impl FnMut(Vector<D>, f64)) {
+fn bed_grid<const D: usize>(
+    lo: &[f64],
+    hi: &[f64],
+    spacing: f64,
+    mut f: impl FnMut(Vector<D>, f64),
+) {
     let (nx, dx) = cells(hi[0] - lo[0], spacing);
     if D == 1 {
         for i in 0..nx {
@@ -203,7 +234,10 @@ fn bed_grid<const D: usize>(lo: &[f64], hi: &[f64], spacing: f64, mut f: impl Fn
 }
 
 /// Bottom particles of the scene's bed, or `None` for a flat (or uniform) bed.
-fn bottom<const D: usize>(scene: &Scene, base: &Path) -> Result<Option<BottomParticles<D>>, SceneError> {
+fn bottom<const D: usize>(
+    scene: &Scene,
+    base: &Path,
+) -> Result<Option<BottomParticles<D>>, SceneError> {
     let mut b = BottomParticles::<D>::default();
     let lo = &scene.domain.min;
     let hi = &scene.domain.max;
@@ -216,22 +250,55 @@ fn bottom<const D: usize>(scene: &Scene, base: &Path) -> Result<Option<BottomPar
     };
     match &scene.bed {
         Bed::Flat { .. } => return Ok(None),
-        Bed::PlaneSlope { spacing, flat_until, elevation, slope_degrees, h_coefficient, manning } => {
+        Bed::PlaneSlope {
+            spacing,
+            flat_until,
+            elevation,
+            slope_degrees,
+            h_coefficient,
+            manning,
+        } => {
             let tan = slope_degrees.to_radians().tan();
             let (_, dx) = cells(hi[0] - lo[0], *spacing);
             bed_grid::<D>(lo, hi, *spacing, |x, a| {
-                let e = if x[0] <= *flat_until { *elevation } else { elevation + (x[0] - flat_until) * tan };
+                let e = if x[0] <= *flat_until {
+                    *elevation
+                } else {
+                    elevation + (x[0] - flat_until) * tan
+                };
                 push(&mut b, x, e, *manning, h_coefficient * dx, a);
             });
         }
-        Bed::Parabolic { spacing, x0, y0, a, h0, h_coefficient, manning } => {
+        Bed::Parabolic {
+            spacing,
+            x0,
+            y0,
+            a,
+            h0,
+            h_coefficient,
+            manning,
+        } => {
             let (_, dx) = cells(hi[0] - lo[0], *spacing);
             bed_grid::<D>(lo, hi, *spacing, |x, area| {
                 let s = ((x[0] - x0) / a).clamp(-1.0, 1.0);
-                push(&mut b, x, y0 + h0 * s * s, *manning, h_coefficient * dx, area);
+                push(
+                    &mut b,
+                    x,
+                    y0 + h0 * s * s,
+                    *manning,
+                    h_coefficient * dx,
+                    area,
+                );
             });
         }
-        Bed::Paraboloid { spacing, center, a, h0, h_coefficient, manning } => {
+        Bed::Paraboloid {
+            spacing,
+            center,
+            a,
+            h0,
+            h_coefficient,
+            manning,
+        } => {
             // node-centred grid (i−1)Δ, i = 1..n+2 as the reference generator
             let (nx, dx) = cells(hi[0] - lo[0], *spacing);
             let (ny, dy) = cells(hi[1] - lo[1], *spacing);
@@ -241,14 +308,25 @@ fn bottom<const D: usize>(scene: &Scene, base: &Path) -> Result<Option<BottomPar
                     let x = lo[0] + i as f64 * dx;
                     let y = lo[1] + j as f64 * dy;
                     let r2 = (x - center[0]).powi(2) + (y - center[1]).powi(2);
-                    push(&mut b, vector(&[x, y]), h0 * r2 / (a * a), *manning, h, dx * dy);
+                    push(
+                        &mut b,
+                        vector(&[x, y]),
+                        h0 * r2 / (a * a),
+                        *manning,
+                        h,
+                        dx * dy,
+                    );
                 }
             }
         }
         Bed::Blocks { blocks } => {
             for blk in blocks {
                 let (_, dx) = cells(blk.max[0] - blk.min[0], blk.spacing);
-                let dy = if D == 2 { cells(blk.max[1] - blk.min[1], blk.spacing).1 } else { dx };
+                let dy = if D == 2 {
+                    cells(blk.max[1] - blk.min[1], blk.spacing).1
+                } else {
+                    dx
+                };
                 let h = blk.h_coefficient * 0.5 * (dx + dy);
                 bed_grid::<D>(&blk.min, &blk.max, blk.spacing, |x, a| {
                     push(&mut b, x, blk.elevation, blk.manning, h, a);
@@ -260,7 +338,8 @@ fn bottom<const D: usize>(scene: &Scene, base: &Path) -> Result<Option<BottomPar
             crate::bedfile::read::<D>(&file, &mut b)?;
         }
     }
-    let uniform = b.elevation.windows(2).all(|w| w[0] == w[1]) && b.manning.windows(2).all(|w| w[0] == w[1]);
+    let uniform =
+        b.elevation.windows(2).all(|w| w[0] == w[1]) && b.manning.windows(2).all(|w| w[0] == w[1]);
     if uniform && !matches!(scene.bed, Bed::File { .. } | Bed::Blocks { .. }) {
         return Ok(None);
     }

@@ -42,7 +42,11 @@ impl Check {
 
     fn len(&mut self, field: &str, v: &[f64], dim: usize) -> bool {
         if v.len() != dim {
-            self.fail(field, v, &format!("must have {dim} components (the scene's dimension)"));
+            self.fail(
+                field,
+                v,
+                &format!("must have {dim} components (the scene's dimension)"),
+            );
             false
         } else {
             self.finite_all(field, v);
@@ -52,14 +56,20 @@ impl Check {
 
     fn coefficient(&mut self, field: impl Into<String>, v: f64) {
         if !(v.is_finite() && (0.5..=10.0).contains(&v)) {
-            self.fail(field, v, "must be between 0.5 and 10 (the guide suggests 1.2)");
+            self.fail(
+                field,
+                v,
+                "must be between 0.5 and 10 (the guide suggests 1.2)",
+            );
         }
     }
 }
 
 /// Check a parsed scene; returns every problem found (empty when valid).
 pub fn validate(s: &Scene) -> Vec<Problem> {
-    let mut c = Check { problems: Vec::new() };
+    let mut c = Check {
+        problems: Vec::new(),
+    };
     let dim = s.dimension;
     if dim != 1 && dim != 2 {
         c.fail("dimension", dim, "must be 1 or 2");
@@ -76,25 +86,49 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
     }
     let nr = &n.newton_raphson;
     if !(nr.tolerance.is_finite() && nr.tolerance > 0.0 && nr.tolerance < 0.5) {
-        c.fail("numerics.newton_raphson.tolerance", nr.tolerance, "must be in (0, 0.5); the guide suggests 1e-3");
+        c.fail(
+            "numerics.newton_raphson.tolerance",
+            nr.tolerance,
+            "must be in (0, 0.5); the guide suggests 1e-3",
+        );
     }
     if nr.every_steps == 0 {
-        c.fail("numerics.newton_raphson.every_steps", nr.every_steps, "must be ≥ 1 (1 = every step)");
+        c.fail(
+            "numerics.newton_raphson.every_steps",
+            nr.every_steps,
+            "must be ≥ 1 (1 = every step)",
+        );
     }
     if nr.max_iterations == 0 || nr.max_iterations > 10_000 {
-        c.fail("numerics.newton_raphson.max_iterations", nr.max_iterations, "must be between 1 and 10000");
+        c.fail(
+            "numerics.newton_raphson.max_iterations",
+            nr.max_iterations,
+            "must be between 1 and 10000",
+        );
     }
     let ts = &n.time_step;
     c.positive("numerics.time_step.max", ts.max);
     if !(ts.courant.is_finite() && ts.courant > 0.0 && ts.courant < 1.0) {
-        c.fail("numerics.time_step.courant", ts.courant, "must be in (0, 1); the guide uses 0.4");
+        c.fail(
+            "numerics.time_step.courant",
+            ts.courant,
+            "must be in (0, 1); the guide uses 0.4",
+        );
     }
     if !(ts.min.is_finite() && ts.min > 0.0 && ts.min < ts.max) {
-        c.fail("numerics.time_step.min", ts.min, "must be > 0 and below numerics.time_step.max");
+        c.fail(
+            "numerics.time_step.min",
+            ts.min,
+            "must be > 0 and below numerics.time_step.max",
+        );
     }
     c.coefficient("numerics.h_coefficient", n.h_coefficient);
     if !(n.h_cap_factor.is_finite() && n.h_cap_factor > 1.0) {
-        c.fail("numerics.h_cap_factor", n.h_cap_factor, "must be > 1 (the reference uses 100)");
+        c.fail(
+            "numerics.h_cap_factor",
+            n.h_cap_factor,
+            "must be > 1 (the reference uses 100)",
+        );
     }
     c.positive("time.end", s.time.end);
     c.positive("time.output_interval", s.time.output_interval);
@@ -103,38 +137,78 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
         && s.time.output_interval > 0.0
         && s.time.end / s.time.output_interval > 1e7
     {
-        c.fail("time.output_interval", s.time.output_interval, "gives more than 10^7 frames; use a longer interval");
+        c.fail(
+            "time.output_interval",
+            s.time.output_interval,
+            "gives more than 10^7 frames; use a longer interval",
+        );
     }
     let dom_ok = c.len("domain.min", &s.domain.min, dim) & c.len("domain.max", &s.domain.max, dim);
     if dom_ok {
         for d in 0..dim {
-            if !(s.domain.max[d] > s.domain.min[d]) {
-                c.fail(format!("domain.max[{d}]"), s.domain.max[d], &format!("must exceed domain.min[{d}] = {}", s.domain.min[d]));
+            if s.domain.max[d] <= s.domain.min[d] {
+                c.fail(
+                    format!("domain.max[{d}]"),
+                    s.domain.max[d],
+                    &format!("must exceed domain.min[{d}] = {}", s.domain.min[d]),
+                );
             }
         }
     }
-    let inside = |p: &[f64]| dom_ok && p.iter().enumerate().all(|(d, x)| *x >= s.domain.min[d] - 1e-9 && *x <= s.domain.max[d] + 1e-9);
+    let inside = |p: &[f64]| {
+        dom_ok
+            && p.iter()
+                .enumerate()
+                .all(|(d, x)| *x >= s.domain.min[d] - 1e-9 && *x <= s.domain.max[d] + 1e-9)
+    };
     match &s.bed {
         Bed::Flat { elevation, manning } => {
             c.finite("bed.elevation", *elevation);
             c.non_negative("bed.manning", *manning);
         }
-        Bed::PlaneSlope { spacing, flat_until, elevation, slope_degrees, h_coefficient, manning } => {
+        Bed::PlaneSlope {
+            spacing,
+            flat_until,
+            elevation,
+            slope_degrees,
+            h_coefficient,
+            manning,
+        } => {
             if dim != 1 {
-                c.fail("bed.type", "plane_slope", "is a 1-D bed; use blocks, paraboloid or file in 2-D");
+                c.fail(
+                    "bed.type",
+                    "plane_slope",
+                    "is a 1-D bed; use blocks, paraboloid or file in 2-D",
+                );
             }
             c.positive("bed.spacing", *spacing);
             c.finite("bed.flat_until", *flat_until);
             c.finite("bed.elevation", *elevation);
             if !(slope_degrees.is_finite() && slope_degrees.abs() < 89.0) {
-                c.fail("bed.slope_degrees", slope_degrees, "must be between -89 and 89 degrees");
+                c.fail(
+                    "bed.slope_degrees",
+                    slope_degrees,
+                    "must be between -89 and 89 degrees",
+                );
             }
             c.coefficient("bed.h_coefficient", *h_coefficient);
             c.non_negative("bed.manning", *manning);
         }
-        Bed::Parabolic { spacing, x0, y0, a, h0, h_coefficient, manning } => {
+        Bed::Parabolic {
+            spacing,
+            x0,
+            y0,
+            a,
+            h0,
+            h_coefficient,
+            manning,
+        } => {
             if dim != 1 {
-                c.fail("bed.type", "parabolic", "is a 1-D bed; use paraboloid in 2-D");
+                c.fail(
+                    "bed.type",
+                    "parabolic",
+                    "is a 1-D bed; use paraboloid in 2-D",
+                );
             }
             c.positive("bed.spacing", *spacing);
             c.finite("bed.x0", *x0);
@@ -144,9 +218,20 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             c.coefficient("bed.h_coefficient", *h_coefficient);
             c.non_negative("bed.manning", *manning);
         }
-        Bed::Paraboloid { spacing, center, a, h0, h_coefficient, manning } => {
+        Bed::Paraboloid {
+            spacing,
+            center,
+            a,
+            h0,
+            h_coefficient,
+            manning,
+        } => {
             if dim != 2 {
-                c.fail("bed.type", "paraboloid", "is a 2-D bed; use parabolic in 1-D");
+                c.fail(
+                    "bed.type",
+                    "paraboloid",
+                    "is a 2-D bed; use parabolic in 1-D",
+                );
             }
             c.positive("bed.spacing", *spacing);
             c.len("bed.center", center, 2);
@@ -161,10 +246,15 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             }
             for (k, b) in blocks.iter().enumerate() {
                 let f = format!("bed.blocks[{k}]");
-                if c.len(&format!("{f}.min"), &b.min, dim) & c.len(&format!("{f}.max"), &b.max, dim) {
+                if c.len(&format!("{f}.min"), &b.min, dim) & c.len(&format!("{f}.max"), &b.max, dim)
+                {
                     for d in 0..dim {
-                        if !(b.max[d] > b.min[d]) {
-                            c.fail(format!("{f}.max[{d}]"), b.max[d], &format!("must exceed {f}.min[{d}] = {}", b.min[d]));
+                        if b.max[d] <= b.min[d] {
+                            c.fail(
+                                format!("{f}.max[{d}]"),
+                                b.max[d],
+                                &format!("must exceed {f}.min[{d}] = {}", b.min[d]),
+                            );
                         }
                     }
                 }
@@ -189,24 +279,49 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
     for (k, r) in s.fluid.iter().enumerate() {
         let f = format!("fluid[{k}]");
         match r {
-            FluidRegion::Block1d { from, to, spacing, surface, velocity } => {
+            FluidRegion::Block1d {
+                from,
+                to,
+                spacing,
+                surface,
+                velocity,
+            } => {
                 if dim != 1 {
-                    c.fail(format!("{f}.type"), "block_1d", "is a 1-D region; use block_2d or circle in 2-D");
+                    c.fail(
+                        format!("{f}.type"),
+                        "block_1d",
+                        "is a 1-D region; use block_2d or circle in 2-D",
+                    );
                     continue;
                 }
                 c.positive(format!("{f}.spacing"), *spacing);
                 c.finite_all(&format!("{f}.surface"), surface);
                 c.finite_all(&format!("{f}.velocity"), velocity);
-                if !(to > from) {
-                    c.fail(format!("{f}.to"), to, &format!("must exceed {f}.from = {from}"));
+                if to <= from {
+                    c.fail(
+                        format!("{f}.to"),
+                        to,
+                        &format!("must exceed {f}.from = {from}"),
+                    );
                 }
                 if !inside(&[*from]) || !inside(&[*to]) {
-                    c.fail(format!("{f}"), [from, to], "must lie inside the domain box");
+                    c.fail(f.clone(), [from, to], "must lie inside the domain box");
                 }
             }
-            FluidRegion::Block2d { origin, size, spacing, surface, u, v } => {
+            FluidRegion::Block2d {
+                origin,
+                size,
+                spacing,
+                surface,
+                u,
+                v,
+            } => {
                 if dim != 2 {
-                    c.fail(format!("{f}.type"), "block_2d", "is a 2-D region; use block_1d in 1-D");
+                    c.fail(
+                        format!("{f}.type"),
+                        "block_2d",
+                        "is a 2-D region; use block_1d in 1-D",
+                    );
                     continue;
                 }
                 c.positive(format!("{f}.spacing"), *spacing);
@@ -218,12 +333,22 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 c.finite_all(&format!("{f}.v"), v);
                 let far = [origin[0] + size[0], origin[1] + size[1]];
                 if !inside(origin) || !inside(&far) {
-                    c.fail(format!("{f}"), (origin, far), "must lie inside the domain box");
+                    c.fail(f.clone(), (origin, far), "must lie inside the domain box");
                 }
             }
-            FluidRegion::Circle { center, radius, spacing, surface, velocity } => {
+            FluidRegion::Circle {
+                center,
+                radius,
+                spacing,
+                surface,
+                velocity,
+            } => {
                 if dim != 2 {
-                    c.fail(format!("{f}.type"), "circle", "is a 2-D region; use block_1d in 1-D");
+                    c.fail(
+                        format!("{f}.type"),
+                        "circle",
+                        "is a 2-D region; use block_1d in 1-D",
+                    );
                     continue;
                 }
                 c.positive(format!("{f}.radius"), *radius);
@@ -234,17 +359,29 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 let lo = [center[0] - radius, center[1] - radius];
                 let hi = [center[0] + radius, center[1] + radius];
                 if !inside(&lo) || !inside(&hi) {
-                    c.fail(format!("{f}"), (center, radius), "must lie inside the domain box");
+                    c.fail(
+                        f.clone(),
+                        (center, radius),
+                        "must lie inside the domain box",
+                    );
                 }
             }
         }
         let spacing = match r {
-            FluidRegion::Block1d { spacing, .. } | FluidRegion::Block2d { spacing, .. } | FluidRegion::Circle { spacing, .. } => *spacing,
+            FluidRegion::Block1d { spacing, .. }
+            | FluidRegion::Block2d { spacing, .. }
+            | FluidRegion::Circle { spacing, .. } => *spacing,
         };
         if dom_ok && spacing.is_finite() && spacing > 0.0 {
-            let cells: f64 = (0..dim).map(|d| (s.domain.max[d] - s.domain.min[d]) / spacing).product();
+            let cells: f64 = (0..dim)
+                .map(|d| (s.domain.max[d] - s.domain.min[d]) / spacing)
+                .product();
             if cells > 5e7 {
-                c.fail(format!("{f}.spacing"), spacing, "would create more than 5·10^7 particles; use a coarser spacing");
+                c.fail(
+                    format!("{f}.spacing"),
+                    spacing,
+                    "would create more than 5·10^7 particles; use a coarser spacing",
+                );
             }
         }
     }

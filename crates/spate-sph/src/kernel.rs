@@ -104,3 +104,56 @@ mod tests {
         assert!((w0::<2>(1.0) - 10.0 / (7.0 * PI)).abs() < 1e-15);
     }
 }
+
+/// Per-particle kernel constants, so pair loops pay no division or power per pair.
+#[derive(Clone, Copy, Debug)]
+pub struct Scaled {
+    /// `1/h`.
+    pub inv_h: f64,
+    /// `σ_D/h^D` (multiplies the value).
+    pub w: f64,
+    /// `σ_D/h^(D+1)` (multiplies the radial derivative).
+    pub dw: f64,
+}
+
+impl Scaled {
+    /// Constants for smoothing length `h`.
+    #[inline(always)]
+    pub fn new<const D: usize>(h: f64) -> Self {
+        let inv_h = 1.0 / h;
+        let w = sigma::<D>() / h_pow::<D>(h);
+        Scaled {
+            inv_h,
+            w,
+            dw: w * inv_h,
+        }
+    }
+
+    /// `W(r, h)`, the same bits as [`w`] up to the reassociation of the constant.
+    #[inline(always)]
+    pub fn value(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q < 1.0 {
+            self.w * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            self.w * 0.25 * t * t * t
+        } else {
+            0.0
+        }
+    }
+
+    /// `∂W/∂r (r, h)`.
+    #[inline(always)]
+    pub fn slope(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q < 1.0 {
+            self.dw * (-3.0 * q + 2.25 * q * q)
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            -self.dw * 0.75 * t * t
+        } else {
+            0.0
+        }
+    }
+}

@@ -40,7 +40,11 @@ impl<const D: usize> CellGrid<D> {
             lo = Vector::<D>::zeros();
             hi = Vector::<D>::zeros();
         }
-        let mut cell = if cell.is_finite() && cell > 0.0 { cell } else { 1.0 };
+        let mut cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            1.0
+        };
         let max_cells = MAX_CELLS_PER_PARTICLE * x.len() + 64;
         let mut dims = [1usize; D];
         loop {
@@ -184,39 +188,56 @@ impl NeighbourLists {
             .filter(|&j| 2.0 * reach[j] > cell)
             .map(|j| j as u32)
             .collect();
-        let rows: Vec<Vec<u32>> = (0..n)
+        // Chunks of particles fill one buffer each (few allocations); concatenated in chunk
+        // order, so the result does not depend on the thread count.
+        const CHUNK: usize = 512;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .map(|i| {
-                let xi = &x[i];
-                let ri = reach[i];
-                let mut row = Vec::with_capacity(48);
-                let mut test = |j: usize| {
-                    if j != i {
-                        let lim = 2.0 * ri.max(reach[j]);
-                        if (xi - x[j]).norm_squared() < lim * lim {
-                            row.push(j as u32);
+            .map(|c| {
+                let mut counts = Vec::with_capacity(CHUNK);
+                let mut buf: Vec<u32> = Vec::with_capacity(CHUNK * 40);
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let xi = &x[i];
+                    let ri = reach[i];
+                    let start = buf.len();
+                    let mut test = |j: usize| {
+                        if j != i {
+                            let lim = 2.0 * ri.max(reach[j]);
+                            if (xi - x[j]).norm_squared() < lim * lim {
+                                buf.push(j as u32);
+                            }
+                        }
+                    };
+                    grid.for_each_candidate(xi, 2.0 * ri, &mut test);
+                    for &j in &large {
+                        test(j as usize);
+                    }
+                    let row = &mut buf[start..];
+                    row.sort_unstable();
+                    // a large-h particle can be found both in a cell and on the large list
+                    let mut len = 0;
+                    for k in 0..row.len() {
+                        if k == 0 || row[k] != row[k - 1] {
+                            row[len] = row[k];
+                            len += 1;
                         }
                     }
-                };
-                grid.for_each_candidate(xi, 2.0 * ri, &mut test);
-                for &j in &large {
-                    test(j as usize);
+                    buf.truncate(start + len);
+                    counts.push(len as u32);
                 }
-                row.sort_unstable();
-                row.dedup();
-                row
+                (counts, buf)
             })
             .collect();
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0u32);
         let mut total = 0u32;
-        for r in &rows {
-            total += r.len() as u32;
-            offsets.push(total);
-        }
-        let mut indices = Vec::with_capacity(total as usize);
-        for r in rows {
-            indices.extend_from_slice(&r);
+        let mut indices = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
+        for (counts, buf) in chunks {
+            for c in counts {
+                total += c;
+                offsets.push(total);
+            }
+            indices.extend_from_slice(&buf);
         }
         NeighbourLists {
             offsets,
@@ -262,7 +283,10 @@ mod tests {
         let mut reach = Vec::new();
         for i in 0..30 {
             for j in 0..20 {
-                x.push(Vector::<2>::new(i as f64 * 0.1 + 0.013 * j as f64, j as f64 * 0.1));
+                x.push(Vector::<2>::new(
+                    i as f64 * 0.1 + 0.013 * j as f64,
+                    j as f64 * 0.1,
+                ));
                 reach.push(0.12);
             }
         }
@@ -271,9 +295,7 @@ mod tests {
         let lists = NeighbourLists::build(&x, &reach);
         for i in 0..x.len() {
             let want: Vec<u32> = (0..x.len())
-                .filter(|&j| {
-                    j != i && (x[i] - x[j]).norm() < 2.0 * reach[i].max(reach[j])
-                })
+                .filter(|&j| j != i && (x[i] - x[j]).norm() < 2.0 * reach[i].max(reach[j]))
                 .map(|j| j as u32)
                 .collect();
             assert_eq!(lists.of(i), &want[..], "row {i}");

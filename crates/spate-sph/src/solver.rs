@@ -1,6 +1,6 @@
 //! The run-time solver: one generic step, monomorphised per model and picked once.
 
-use crate::kernel::{dw_dr, w, w0};
+use crate::kernel::{dw_dr, w, w0, Scaled};
 use crate::model::{
     two_shock_depth, ArtificialViscosity, LaxFriedrichs, ModelChoice, StabilisationTerm,
     TwoShockRiemann,
@@ -21,7 +21,9 @@ const COINCIDENT: f64 = 1e-24;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum NumericalError {
     /// A particle got a non-finite position, velocity, depth or smoothing length.
-    #[error("particle {id} at {position:?} has a non-finite {field} at t = {time} s (step {step})")]
+    #[error(
+        "particle {id} at {position:?} has a non-finite {field} at t = {time} s (step {step})"
+    )]
     NonFinite {
         /// Particle id.
         id: u64,
@@ -106,7 +108,8 @@ macro_rules! pick {
         match ($m, $b, $f) {
             (false, false, false) => (
                 step_impl::<D, $stab, false, false, false> as StepFn<D>,
-                init_impl::<D, $stab, false, false, false> as fn(&mut Scratch<D>, &Params, &mut State<D>),
+                init_impl::<D, $stab, false, false, false>
+                    as fn(&mut Scratch<D>, &Params, &mut State<D>),
             ),
             (false, false, true) => (
                 step_impl::<D, $stab, false, false, true> as StepFn<D>,
@@ -164,7 +167,7 @@ impl<const D: usize> Solver<D> {
         let (bed_grid, bed_h_max) = match &state.bottom {
             Some(b) => {
                 let hmax = b.h.iter().cloned().fold(0.0, f64::max);
-                (Some(CellGrid::build(&b.x, 2.0 * hmax)), hmax)
+                (Some(CellGrid::build(&b.x, hmax)), hmax)
             }
             None => (None, 0.0),
         };
@@ -206,6 +209,15 @@ impl<const D: usize> Solver<D> {
     pub fn output_time(&self, k: u64) -> f64 {
         k as f64 * self.params.output_interval
     }
+}
+
+/// Per-particle constants of the acceleration sweep.
+struct Aux<const D: usize> {
+    k: Scaled,
+    d: f64,
+    wave: f64,
+    beta: f64,
+    vol: f64,
 }
 
 /// `β_i = 1/Ω_i = Dρ_i/α_i`, guarded for an isolated particle (α = 0 ⇒ Ω taken as 1).
@@ -254,7 +266,13 @@ fn courant_dt<const D: usize>(p: &Params, st: &State<D>, bed_h_min: f64) -> (f64
         })
         .reduce(
             || (f64::INFINITY, usize::MAX),
-            |a, b| if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a },
+            |a, b| {
+                if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+                    b
+                } else {
+                    a
+                }
+            },
         );
     (p.courant * lim, idx)
 }
@@ -263,7 +281,13 @@ fn position_vec<const D: usize>(x: &Vector<D>) -> Vec<f64> {
     x.iter().copied().collect()
 }
 
-fn init_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED: bool, const FRIC: bool>(
+fn init_impl<
+    const D: usize,
+    S: StabilisationTerm,
+    const MUSCL: bool,
+    const BED: bool,
+    const FRIC: bool,
+>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -303,7 +327,13 @@ fn init_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
 }
 
 #[allow(clippy::too_many_lines)]
-fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED: bool, const FRIC: bool>(
+fn step_impl<
+    const D: usize,
+    S: StabilisationTerm,
+    const MUSCL: bool,
+    const BED: bool,
+    const FRIC: bool,
+>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -325,7 +355,11 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
         0.0
     };
     let (cfl_dt, limiter) = courant_dt(p, st, bed_h_min);
-    let mut dt = if p.variable_dt { cfl_dt.min(p.dt_max) } else { p.dt_max };
+    let mut dt = if p.variable_dt {
+        cfl_dt.min(p.dt_max)
+    } else {
+        p.dt_max
+    };
     let t_out = st.next_output as f64 * p.output_interval;
     let target = t_out.min(p.end_time);
     let mut hits_target = false;
@@ -333,7 +367,7 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
         dt = target - st.time;
         hits_target = true;
     }
-    if !(dt >= p.dt_min) {
+    if dt.is_nan() || dt < p.dt_min {
         let li = limiter.min(st.fluid.len() - 1);
         return Err(NumericalError::DtCollapse {
             dt,
@@ -346,7 +380,11 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
     }
 
     // ---- 2. accelerations and continuity rate at level n -----------------------------
-    if !sc.lists.as_ref().is_some_and(|l| l.len() == st.fluid.len() && l.covers(&st.fluid.h)) {
+    if !sc
+        .lists
+        .as_ref()
+        .is_some_and(|l| l.len() == st.fluid.len() && l.covers(&st.fluid.h))
+    {
         let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
     }
@@ -354,6 +392,21 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
     let f = &st.fluid;
     let g = p.g;
     let rw = p.rho_w;
+    // per-particle constants, so the pair loop pays no sqrt, division or power per pair
+    let aux: Vec<Aux<D>> = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let d = f.rho[i] / rw;
+            let c = (g * d).sqrt();
+            Aux {
+                k: Scaled::new::<D>(f.h[i]),
+                d,
+                wave: c + f.v[i].norm(),
+                beta: beta::<D>(f.rho[i], f.alpha[i]),
+                vol: f.mass[i] / f.rho[i],
+            }
+        })
+        .collect();
     let rates: Vec<(Vector<D>, f64, f64)> = (0..f.len())
         .into_par_iter()
         .map(|i| {
@@ -361,9 +414,8 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
             let vi = f.v[i];
             let hi = f.h[i];
             let rhoi = f.rho[i];
-            let di = rhoi / rw;
-            let ci = (g * di).sqrt();
-            let bi = beta::<D>(rhoi, f.alpha[i]);
+            let ai = &aux[i];
+            let (di, bi) = (ai.d, ai.beta);
             let mut acc = Vector::<D>::zeros();
             let mut ar = 0.0;
             for &j in lists.of(i) {
@@ -374,18 +426,18 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
                     continue;
                 }
                 let hj = f.h[j];
-                let r = r2.sqrt();
-                let in_i = r < 2.0 * hi;
-                let in_j = r < 2.0 * hj;
-                if !in_i && !in_j {
+                let reach = 2.0 * hi.max(hj);
+                if r2 >= reach * reach {
                     continue;
                 }
-                let gi = if in_i { rv * (dw_dr::<D>(r, hi) / r) } else { Vector::<D>::zeros() };
-                let gj = if in_j { rv * (dw_dr::<D>(r, hj) / r) } else { Vector::<D>::zeros() };
+                let aj = &aux[j];
+                let r = r2.sqrt();
+                let inv_r = 1.0 / r;
+                let gi = rv * (ai.k.slope(r) * inv_r);
+                let gj = rv * (aj.k.slope(r) * inv_r);
                 let vj = f.v[j];
                 let rhoj = f.rho[j];
-                let dj = rhoj / rw;
-                let bj = beta::<D>(rhoj, f.alpha[j]);
+                let (dj, bj) = (aj.d, aj.beta);
                 let mj = f.mass[j];
                 // velocity jump v_R − v_L (R = i, L = j), MUSCL-limited when on
                 let mut jump = vi - vj;
@@ -399,7 +451,7 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
                     }
                 }
                 if S::RIEMANN {
-                    let n = rv / r;
+                    let n = rv * inv_r;
                     let (mut d_l, mut d_r) = (dj, di);
                     if MUSCL {
                         let dd = di - dj;
@@ -417,15 +469,13 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
                     let pstar = 0.5 * g * rw * ds * ds;
                     acc -= mj * pstar * (gi * (bi / (rhoi * rhoi)) + gj * (bj / (rhoj * rhoj)));
                 } else {
-                    let cj = (g * dj).sqrt();
-                    let c_bar = (ci + vi.norm()).max(cj + vj.norm());
+                    let c_bar = ai.wave.max(aj.wave);
                     let h_bar = 0.5 * (hi + hj);
                     let rho_bar = 0.5 * rw * (di + dj);
                     let pi = stab.pi(rv.dot(&jump), r2, c_bar, h_bar, rho_bar);
-                    acc -= mj
-                        * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
+                    acc -= mj * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
                 }
-                ar += (mj / rhoj) * (vi - vj).dot(&gi);
+                ar += aj.vol * (vi - vj).dot(&gi);
             }
             // friction coefficient k with S_f = k·v (applied semi-implicitly in the kick)
             let k = if FRIC {
@@ -501,7 +551,8 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
             let mut keep = vec![true; st.fluid.len()];
             for &i in &lost {
                 keep[i] = false;
-                st.ledger.record(RemovalCause::NoBedSupport, st.fluid.mass[i]);
+                st.ledger
+                    .record(RemovalCause::NoBedSupport, st.fluid.mass[i]);
             }
             removed += lost.len() as u32;
             st.fluid.retain(&keep);
@@ -516,7 +567,7 @@ fn step_impl<const D: usize, S: StabilisationTerm, const MUSCL: bool, const BED:
     }
 
     // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
-    let nr = st.step % u64::from(p.nr_every_steps.max(1)) == 0;
+    let nr = st.step.is_multiple_of(u64::from(p.nr_every_steps.max(1)));
     sc.lists = None;
     let (nr_max, nr_fail) = density_solve::<D>(sc, p, st, &rho_pred, nr);
     finish_density::<D, S, MUSCL>(sc, p, st);
@@ -556,8 +607,7 @@ fn stabilisation_value<S: StabilisationTerm>(p: &Params) -> S {
         Stabilisation::LaxFriedrichs => Box::new(LaxFriedrichs),
         Stabilisation::TwoShockRiemann => Box::new(TwoShockRiemann),
     };
-    *any
-        .downcast::<S>()
+    *any.downcast::<S>()
         .expect("the step was monomorphised for the scene's stabilisation")
 }
 
@@ -606,14 +656,17 @@ fn density_solve<const D: usize>(
                 let mut iters = 0;
                 while iters <= p.nr_max_iterations {
                     iters += 1;
-                    let mut s = m * w0::<D>(h);
+                    let k = Scaled::new::<D>(h);
+                    let mut s = m * k.w;
                     let mut alpha = 0.0;
+                    let lim = 4.0 * h * h;
                     for &j in lists.of(i) {
                         let j = j as usize;
-                        let r = (xi - f.x[j]).norm();
-                        if r < 2.0 * h {
-                            s += f.mass[j] * w::<D>(r, h);
-                            alpha -= f.mass[j] * r * dw_dr::<D>(r, h);
+                        let r2 = (xi - f.x[j]).norm_squared();
+                        if r2 < lim {
+                            let r = r2.sqrt();
+                            s += f.mass[j] * k.value(r);
+                            alpha -= f.mass[j] * r * k.slope(r);
                         }
                     }
                     let res = rho - s;
@@ -679,12 +732,15 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
             let mut m = Matrix::<D>::zeros();
             let mut gv = Matrix::<D>::zeros();
             let mut gd = Vector::<D>::zeros();
+            let k = Scaled::new::<D>(h);
+            let lim = 4.0 * h * h;
             for &j in lists.of(i) {
                 let j = j as usize;
                 let rv = xi - f.x[j];
-                let r = rv.norm();
-                if r < 2.0 * h {
-                    let dw = dw_dr::<D>(r, h);
+                let r2 = rv.norm_squared();
+                if r2 < lim {
+                    let r = r2.sqrt();
+                    let dw = k.slope(r);
                     alpha -= f.mass[j] * r * dw;
                     if MUSCL && r * r >= COINCIDENT {
                         let vj = f.mass[j] / f.rho[j];
@@ -759,24 +815,30 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
     let f = &st.fluid;
     let reach = 2.0 * sc.bed_h_max;
     let dplus2 = (D + 2) as f64;
+    type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
     let res: Vec<Option<(f64, f64, Vector<D>, Matrix<D>)>> = (0..f.len())
         .into_par_iter()
-        .map(|i| {
+        .map_init(Vec::<Hit<D>>::new, |hits, i| {
+            hits.clear();
             let xi = f.x[i];
             let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
             let mut m = Matrix::<D>::zeros();
+            // one pass over the candidates; the second (gradient, Hessian) reuses the hits
             grid.for_each_candidate(&xi, reach, |k| {
                 let rv = xi - bot.x[k];
-                let r = rv.norm();
+                let r2 = rv.norm_squared();
                 let hk = bot.h[k];
-                if r < 2.0 * hk {
+                if r2 < 4.0 * hk * hk {
+                    let r = r2.sqrt();
                     let vw = bot.area[k] * w::<D>(r, hk);
                     s0 += vw;
                     sb += bot.elevation[k] * vw;
                     sn += bot.manning[k] * vw;
-                    if r * r >= COINCIDENT {
-                        let grad = rv * (bot.area[k] * dw_dr::<D>(r, hk) / r);
+                    if r2 >= COINCIDENT {
+                        let slope = dw_dr::<D>(r, hk);
+                        let grad = rv * (bot.area[k] * slope / r);
                         m += grad * (-rv).transpose();
+                        hits.push((k as u32, rv, r2, slope / r));
                     }
                 }
             });
@@ -787,22 +849,17 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
             let l = correction(&m).unwrap_or_else(Matrix::<D>::identity);
             let mut gb = Vector::<D>::zeros();
             let mut hess = Matrix::<D>::zeros();
-            grid.for_each_candidate(&xi, reach, |k| {
-                let rv = xi - bot.x[k];
-                let r2 = rv.norm_squared();
+            for &(k, rv, r2, slope_over_r) in hits.iter() {
+                let k = k as usize;
                 let hk = bot.h[k];
-                if r2 < 4.0 * hk * hk && r2 >= COINCIDENT {
-                    let r = r2.sqrt();
-                    let lg = l * (rv * (dw_dr::<D>(r, hk) / r));
-                    let db = bot.elevation[k] - b;
-                    gb += lg * (bot.area[k] * db);
-                    let eta2 = 0.01 * hk * hk;
-                    let fk = -db * rv.dot(&lg) / (r2 + eta2);
-                    hess += (rv * rv.transpose() * (dplus2 / (r2 + eta2))
-                        - Matrix::<D>::identity())
-                        * (bot.area[k] * fk);
-                }
-            });
+                let lg = l * (rv * slope_over_r);
+                let db = bot.elevation[k] - b;
+                gb += lg * (bot.area[k] * db);
+                let eta2 = 0.01 * hk * hk;
+                let fk = -db * rv.dot(&lg) / (r2 + eta2);
+                hess += (rv * rv.transpose() * (dplus2 / (r2 + eta2)) - Matrix::<D>::identity())
+                    * (bot.area[k] * fk);
+            }
             Some((b, sn / s0, gb, hess))
         })
         .collect();

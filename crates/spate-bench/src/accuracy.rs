@@ -404,7 +404,7 @@ fn write_profile(out: &Path, o: &Outcome) -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
-const HEADER: [&str; 16] = [
+const HEADER: [&str; 17] = [
     "case",
     "spacing x",
     "dx (m)",
@@ -416,6 +416,7 @@ const HEADER: [&str; 16] = [
     "CPU s",
     "p-steps/s",
     "p-steps/CPU-s",
+    "cores used",
     "L1 depth %",
     "L2 depth %",
     "L1 vel %",
@@ -436,6 +437,7 @@ fn row(o: &Outcome) -> Vec<String> {
         format!("{:.3}", o.time.cpu / f64::from(o.repeats)),
         sci(o.rate_wall()),
         sci(o.rate_cpu()),
+        format!("{:.2}", o.time.cpu / o.time.wall),
         pct(o.depth.rel_l1),
         pct(o.depth.rel_l2),
         pct(o.velocity.rel_l1),
@@ -602,8 +604,14 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
                 .map(|o| (rate(o), o.depth.rel_l1))
                 .collect::<Vec<_>>()
         };
-        series.push(Curve::new(name, of(Outcome::rate_wall)));
-        series_cpu.push(Curve::new(name, of(Outcome::rate_cpu)));
+        let factors: Vec<String> = results
+            .iter()
+            .filter(|o| o.case == name)
+            .map(|o| format!("×{}", o.factor))
+            .collect();
+        let label = format!("{name} (spacing {})", factors.join(", "));
+        series.push(Curve::new(label.clone(), of(Outcome::rate_wall)));
+        series_cpu.push(Curve::new(label, of(Outcome::rate_cpu)));
     }
     let fortran = Curve::new(
         "SWE-SPHysics Fortran, Thacker (1 core)",
@@ -616,7 +624,9 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         &png,
         &series,
         &SpeedErrorOptions {
-            title: format!("Spate: speed vs error, spacing ×2 → finer ({threads} threads)"),
+            title: format!(
+                "Spate: speed vs error at 2, 1, ½… × the scene spacing ({threads} threads)"
+            ),
             x_label: Some("particle-steps per wall-clock second".into()),
             y_label: Some("relative L1 depth error".into()),
             ..Default::default()

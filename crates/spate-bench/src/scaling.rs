@@ -207,6 +207,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         "p-steps/CPU-s",
         "ns per p-step",
         "speed-up",
+        "cores used",
         "build s",
     ];
     let mut table = Table::new(&header);
@@ -228,6 +229,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             sci(m.rate_cpu()),
             format!("{:.0}", 1e9 / m.rate()),
             format!("{speedup:.2}"),
+            format!("{:.2}", m.time.cpu / m.time.wall),
             format!("{:.2}", m.build_s),
         ]);
         rows_csv.push(vec![
@@ -273,7 +275,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     println!("Writing one CSV frame (x,y,u,v,depth,h,mass,elevation; round-trip floats; atomic + fsync):");
     print!("{}", frames.to_text());
     println!();
-    let notes = "Per-stage times (neighbours, density, momentum) are not reported: the solver has no timing hooks.\n\
+    let notes = "cores used = CPU s / wall s of the timed steps: below the thread count when other work shares the CPUs.\n\
+                 Per-stage times (neighbours, density, momentum) are not reported: the solver has no timing hooks.\n\
                  Reference (issue 5): SWE-SPHysics Fortran, Parma dam break without splitting, 8.8e4 particle-steps per \
                  CPU-second (walls and NR every step); aim 2× that per core (1.76e5).\n";
     print!("{notes}");

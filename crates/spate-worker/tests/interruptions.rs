@@ -1,0 +1,72 @@
+//! Runs interrupted at random moments by real signals (SIGUSR1, SIGTERM, SIGINT, sometimes
+//! two in a row) and resumed until done end bit-identical to the uninterrupted run: the
+//! final checkpoint (header + full `State<D>` payload) byte for byte, and every output file
+//! (frames.csv and each frame) byte for byte — so no frame is missing or written twice.
+//!
+//! Half of the trials checkpoint after every step (`--checkpoint-every 0s`), so that most
+//! of the wall time is spent writing checkpoints and most signals land during a write; the
+//! test prints the measured fraction.
+
+mod common;
+
+use common::*;
+
+/// One family of trials: `n` runs of `scene` with `extra` options, each interrupted up to
+/// `max_int` times after a random delay in `delay_ms`.
+fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u32) {
+    let want = reference(scene, &[]);
+    let mut rng = Rng::new(&format!("{scene} {extra:?}"));
+    let (mut ints, mut doubles, mut attempts, mut frac) = (0, 0, 0, 0.0);
+    for i in 0..n {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let dir = tmp.path().join("run");
+        let t = run_interrupted(scene, &dir, extra, &mut rng, delay_ms, max_int);
+        let got = result(&dir);
+        assert_same(&format!("{scene} {extra:?} trial {i}"), &got, &want);
+        ints += t.interrupted;
+        doubles += t.double_signals;
+        attempts += t.attempts;
+        frac += t.ckpt_fraction;
+    }
+    eprintln!(
+        "{scene} {extra:?}: {n} trials bit-identical, {attempts} attempts, {ints} interruptions \
+         ({doubles} with a second signal), {:.0} % of wall time in checkpoint writes",
+        100.0 * frac / n as f64
+    );
+    assert!(
+        ints >= n,
+        "{scene}: too few interruptions landed ({ints} in {n} trials)"
+    );
+}
+
+#[test]
+fn one_d_interrupted_at_random_resumes_bit_identical() {
+    trials(
+        "wet-1d",
+        &["--checkpoint-every-sim", "2.5"],
+        6,
+        (15, 160),
+        3,
+    );
+}
+
+#[test]
+fn one_d_interrupted_during_checkpoint_writes_resumes_bit_identical() {
+    trials("wet-1d", &["--checkpoint-every", "0s"], 6, (15, 300), 3);
+}
+
+#[test]
+fn two_d_interrupted_at_random_resumes_bit_identical() {
+    trials(
+        "thacker-2d",
+        &["--checkpoint-every-sim", "40"],
+        5,
+        (10, 300),
+        4,
+    );
+}
+
+#[test]
+fn two_d_interrupted_during_checkpoint_writes_resumes_bit_identical() {
+    trials("thacker-2d", &["--checkpoint-every", "0s"], 5, (10, 450), 4);
+}

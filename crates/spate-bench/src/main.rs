@@ -67,8 +67,9 @@ enum Command {
         /// Steps timed per configuration (10⁴ and 10⁵ particles).
         #[arg(long, default_value_t = 30)]
         steps: u64,
-        /// Steps timed per configuration at 10⁶ particles.
-        #[arg(long, default_value_t = 4)]
+        /// Steps timed per configuration at 10⁶ particles (and the "first steps" rate of every
+        /// size, for a like-for-like comparison across sizes).
+        #[arg(long, default_value_t = 5)]
         big_steps: u64,
     },
 }

@@ -74,6 +74,8 @@ struct Measured {
     threads: usize,
     steps: u64,
     particle_steps: u64,
+    /// Particle-steps and time of the first `first_steps` timed steps (like for like across N).
+    first: (u64, Elapsed),
     build_s: f64,
     time: Elapsed,
     frame_build_s: f64,
@@ -87,6 +89,9 @@ impl Measured {
     }
     fn rate_cpu(&self) -> f64 {
         self.particle_steps as f64 / self.time.cpu
+    }
+    fn rate_first_cpu(&self) -> f64 {
+        self.first.0 as f64 / self.first.1.cpu
     }
 }
 
@@ -114,6 +119,7 @@ fn measure(
     spacing: f64,
     threads: usize,
     steps: u64,
+    first_steps: u64,
     scratch: &Path,
 ) -> anyhow::Result<Measured> {
     let sc = scene(spacing)?;
@@ -130,12 +136,16 @@ fn measure(
         // one untimed warm-up step (first neighbour lists, caches, page faults)
         run.solver.step(&mut run.state).context("warm-up step")?;
         let mut particle_steps = 0u64;
+        let mut first = (0u64, Elapsed::default());
         let clock = Stopwatch::start();
-        for _ in 0..steps {
+        for k in 0..steps {
             particle_steps += run.state.fluid.len() as u64;
             run.solver
                 .step(&mut run.state)
                 .with_context(|| format!("step {}", run.state.step))?;
+            if k + 1 == first_steps.min(steps) {
+                first = (particle_steps, clock.elapsed());
+            }
         }
         let time = clock.elapsed();
         // one CSV frame
@@ -162,6 +172,7 @@ fn measure(
             threads,
             steps,
             particle_steps,
+            first,
             build_s,
             time,
             frame_build_s,
@@ -190,7 +201,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     for &(target, spacing, steps) in &configs {
         for threads in [1usize, 2] {
             eprint!("  {target} particles (spacing {spacing:.3} m), {threads} thread(s), {steps} steps ... ");
-            let m = measure(target, spacing, threads, steps, &opts.out)?;
+            let m = measure(target, spacing, threads, steps, opts.big_steps, &opts.out)?;
             eprintln!("{:.2} s, {} particle-steps/s", m.time.wall, sci(m.rate()));
             results.push(m);
         }
@@ -206,6 +217,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         "p-steps/s",
         "p-steps/CPU-s",
         "ns per p-step",
+        "first-steps p-steps/CPU-s",
         "speed-up",
         "cores used",
         "build s",
@@ -228,6 +240,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             sci(m.rate()),
             sci(m.rate_cpu()),
             format!("{:.0}", 1e9 / m.rate()),
+            sci(m.rate_first_cpu()),
             format!("{speedup:.2}"),
             format!("{:.2}", m.time.cpu / m.time.wall),
             format!("{:.2}", m.build_s),
@@ -245,6 +258,9 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             format!("{:.6e}", m.rate_cpu()),
             format!("{speedup:.4}"),
             format!("{:.6}", m.build_s),
+            m.first.0.to_string(),
+            format!("{:.6}", m.first.1.wall),
+            format!("{:.6}", m.first.1.cpu),
         ]);
     }
     let mut frames = Table::new(&[
@@ -275,10 +291,10 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     println!("Writing one CSV frame (x,y,u,v,depth,h,mass,elevation; round-trip floats; atomic + fsync):");
     print!("{}", frames.to_text());
     println!();
-    let notes = "cores used = CPU s / wall s of the timed steps: below the thread count when other work shares the CPUs.\n\
+    let notes = &format!("first-steps p-steps/CPU-s: the rate over the first {} timed steps only, the same steps for every size.\n{}", opts.big_steps, "cores used = CPU s / wall s of the timed steps: below the thread count when other work shares the CPUs.\n\
                  Per-stage times (neighbours, density, momentum) are not reported: the solver has no timing hooks.\n\
                  Reference (issue 5): SWE-SPHysics Fortran, Parma dam break without splitting, 8.8e4 particle-steps per \
-                 CPU-second (walls and NR every step); aim 2× that per core (1.76e5).\n";
+                 CPU-second (walls and NR every step); aim 2× that per core (1.76e5).\n");
     print!("{notes}");
 
     write_csv(
@@ -296,6 +312,9 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             "particle_steps_per_cpu_s",
             "speedup_vs_1_thread",
             "build_s",
+            "first_particle_steps",
+            "first_wall_s",
+            "first_cpu_s",
         ],
         &rows_csv,
     )?;

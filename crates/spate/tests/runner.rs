@@ -274,3 +274,28 @@ fn one_runner_per_store() {
     kill(first.id(), libc::SIGTERM);
     assert!(wait_child(&mut first, 30).success());
 }
+
+/// The real worker under the local runner: SIGTERM mid-run (as preemption would), automatic
+/// resume, output bit-identical to an uninterrupted run.
+#[test]
+fn real_worker_preempted_and_resumed_locally() {
+    let worker = common::real_worker();
+    let scene = common::real_scene();
+    let e = Env::new();
+    let reference = common::real_reference(&worker, &scene, &e.tmp.path().join("reference"));
+    let id = e.submit(&scene, &[]);
+    let mut serve = e.serve_with_worker(&worker, &["--until-idle"]);
+    let m = e.wait_for(&id, 60, "the worker's start event", |m| {
+        worker_pid(m).is_some() && common::start_events(&e, &id) >= 1
+    });
+    kill(worker_pid(&m).unwrap(), libc::SIGTERM);
+    assert!(wait_child(&mut serve, 600).success(), "{}", e.serve_log());
+    let m = e.manifest(&id);
+    assert_eq!(m.state, JobState::Done, "{m:#?}\n{}", e.serve_log());
+    assert!(
+        m.attempts.len() >= 2,
+        "the SIGTERM came after the run ended: make the scene longer"
+    );
+    assert_eq!(m.attempts[0].exit_code, Some(75));
+    common::same_outputs(&reference, &e.store().job(&id).unwrap().output_dir());
+}

@@ -322,35 +322,21 @@ fn four_scene_array() {
     );
 }
 
-/// The real worker under Slurm: a seed scene longer than its slot is signalled, checkpoints,
-/// is requeued, resumes and ends bit-identical to an uninterrupted `spate-worker` run.
-/// Needs `spate-worker` built next to `spate` (or `$SPATE_REAL_WORKER`) and a scene
-/// (`$SPATE_E2E_SCENE`, default `jobs/dam-break-1d-wet.json`) whose run takes > 45 s.
+/// The real worker under Slurm: Slurm's warning signal (USR1, sent here at once with
+/// `scancel -s USR1 -b` instead of waiting for the slot's end) makes it checkpoint and exit 75,
+/// Slurm requeues it (RequeueExit=75), it resumes and ends with output bit-identical to an
+/// uninterrupted run, every attempt in the manifest.
 #[test]
-#[ignore = "needs the real spate-worker (crate spate-worker, not landed yet); run with --ignored"]
 fn real_worker_end_to_end() {
     if !have_slurm("real_worker_end_to_end") {
         return;
     }
-    let bin_dir = common::spate_bin().parent().unwrap().to_path_buf();
-    let worker = std::env::var_os("SPATE_REAL_WORKER")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| bin_dir.join("spate-worker"));
-    assert!(
-        worker.is_file(),
-        "real worker not found at {} (cargo build -p spate-worker)",
-        worker.display()
-    );
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let scene = std::env::var_os("SPATE_E2E_SCENE")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| root.join("jobs/dam-break-1d-wet.json"));
-    assert!(
-        scene.is_file(),
-        "scene {} not found (set SPATE_E2E_SCENE)",
-        scene.display()
-    );
+    let worker = common::real_worker();
+    let scene = common::real_scene();
     let e = Env::new();
+    let t0 = Instant::now();
+    let reference = common::real_reference(&worker, &scene, &e.tmp.path().join("reference"));
+    let ref_s = t0.elapsed().as_secs_f64();
     let run = |args: &[&str]| {
         let o = e.cmd(args).env("SPATE_WORKER", &worker).output().unwrap();
         assert!(
@@ -360,47 +346,53 @@ fn real_worker_end_to_end() {
         );
         String::from_utf8_lossy(&o.stdout).trim().to_string()
     };
-    let s = scene.to_str().unwrap();
     let id = run(&[
         "submit",
-        s,
+        scene.to_str().unwrap(),
         "--backend",
         "slurm",
         "--budget",
-        "1m",
-        "--grace",
-        "30s",
+        "10m",
         "--max-attempts",
-        "8",
+        "5",
     ]);
-    let m = e.wait_for(&id, 900, "terminal", |m| m.state.is_terminal());
-    assert_eq!(m.state, JobState::Done, "{}", describe(&m));
-    assert!(
-        m.attempts.len() >= 2,
-        "expected a requeue:\n{}",
+    let job = e.manifest(&id).backend.job_id.unwrap();
+    let t1 = Instant::now();
+    e.wait_for(&id, 120, "the worker's start event", |m| {
+        m.state == JobState::Running && start_events_ok(&e, &id, 1)
+    });
+    assert!(Command::new("scancel")
+        .args(["-s", "USR1", "-b", &job])
+        .status()
+        .unwrap()
+        .success());
+    let m = e.wait_for(&id, 600, "terminal", |m| m.state.is_terminal());
+    let total = t1.elapsed().as_secs_f64();
+    eprintln!(
+        "real worker under Slurm: reference {ref_s:.1} s; job {job} {} after {total:.1} s\n{}",
+        m.state,
         describe(&m)
     );
-    // Reference: the same scene uninterrupted.
-    let ref_dir = e.tmp.path().join("reference");
-    let st = Command::new(&worker)
-        .args(["--scene", s, "--dir"])
-        .arg(&ref_dir)
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let job_out = e.store().job(&id).unwrap().output_dir();
-    let mut compared = 0;
-    for f in std::fs::read_dir(ref_dir.join("output")).unwrap().flatten() {
-        let a = std::fs::read(f.path()).unwrap();
-        let b = std::fs::read(job_out.join(f.file_name())).unwrap_or_default();
-        assert!(
-            a == b,
-            "{} differs from the uninterrupted run",
-            f.file_name().to_string_lossy()
-        );
-        compared += 1;
-    }
-    assert!(compared > 0, "no output files to compare");
+    assert_eq!(
+        m.state,
+        JobState::Done,
+        "{}\n{}",
+        describe(&m),
+        job_out(&e, &id)
+    );
+    assert!(
+        m.attempts.len() >= 2,
+        "the signal came after the run ended: make the scene longer\n{}",
+        describe(&m)
+    );
+    assert_eq!(m.attempts[0].exit_code, Some(75));
+    assert_eq!(m.attempts[1].slurm_restart_count, Some(1));
+    assert!(m.latest_checkpoint.is_some());
+    common::same_outputs(&reference, &e.store().job(&id).unwrap().output_dir());
+}
+
+fn start_events_ok(e: &Env, id: &str, n: usize) -> bool {
+    common::start_events(e, id) >= n
 }
 
 #[test]

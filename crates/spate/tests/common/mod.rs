@@ -125,6 +125,24 @@ impl Env {
             .expect("spawn serve")
     }
 
+    /// Starts `spate serve` with another worker binary.
+    pub fn serve_with_worker(&self, worker: &Path, extra: &[&str]) -> Child {
+        let mut args = vec!["serve", "--poll-ms", "100"];
+        args.extend_from_slice(extra);
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.tmp.path().join("serve.log"))
+            .expect("serve log");
+        let log2 = log.try_clone().expect("clone");
+        self.cmd(&args)
+            .env("SPATE_WORKER", worker)
+            .stdout(log)
+            .stderr(log2)
+            .spawn()
+            .expect("spawn serve")
+    }
+
     pub fn serve_log(&self) -> String {
         std::fs::read_to_string(self.tmp.path().join("serve.log")).unwrap_or_default()
     }
@@ -205,5 +223,74 @@ pub fn kill(pid: u32, sig: i32) {
     // SAFETY: plain kill(2) on a pid of a test's own child.
     unsafe {
         libc::kill(pid as libc::pid_t, sig);
+    }
+}
+
+/// The real `spate-worker` binary: `$SPATE_REAL_WORKER`, else next to `spate` (built by
+/// `cargo test --workspace` / `cargo build -p spate-worker`). Panics with the build command
+/// when it is missing: the real-worker tests must never pass without it.
+pub fn real_worker() -> PathBuf {
+    let p = std::env::var_os("SPATE_REAL_WORKER")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| spate_bin().parent().expect("bin dir").join("spate-worker"));
+    assert!(
+        p.is_file(),
+        "the real spate-worker is not built at {} (run `cargo build -p spate-worker` or `cargo test --workspace`, or set SPATE_REAL_WORKER)",
+        p.display()
+    );
+    p
+}
+
+/// The scene the real-worker tests run: a few seconds of work.
+pub fn real_scene() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real-wet-1d-fine.json")
+}
+
+/// Runs the real worker uninterrupted on `scene` in `dir`; returns `dir/output`.
+pub fn real_reference(worker: &Path, scene: &Path, dir: &Path) -> PathBuf {
+    let st = Command::new(worker)
+        .arg("--scene")
+        .arg(scene)
+        .arg("--dir")
+        .arg(dir)
+        .arg("-q")
+        .status()
+        .expect("run spate-worker");
+    assert!(st.success(), "uninterrupted reference run failed: {st}");
+    dir.join("output")
+}
+
+/// Number of `start` events in a job's log.
+pub fn start_events(e: &Env, id: &str) -> usize {
+    let p = e.store().job(id).expect("job").log_path();
+    std::fs::read_to_string(p)
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| l.contains("\"event\":\"start\""))
+        .count()
+}
+
+/// Asserts the two output folders hold the same files with the same bytes.
+pub fn same_outputs(reference: &Path, got: &Path) {
+    let names = |d: &Path| {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap_or_else(|e| panic!("{}: {e}", d.display()))
+            .flatten()
+            .map(|f| f.file_name().to_string_lossy().to_string())
+            .filter(|n| !n.starts_with('.'))
+            .collect();
+        v.sort();
+        v
+    };
+    let (a, b) = (names(reference), names(got));
+    assert!(!a.is_empty(), "reference run wrote no output");
+    assert_eq!(
+        a, b,
+        "different output files (a frame missing or written twice)"
+    );
+    for n in &a {
+        let x = std::fs::read(reference.join(n)).expect("read");
+        let y = std::fs::read(got.join(n)).expect("read");
+        assert!(x == y, "{n} differs from the uninterrupted run");
     }
 }

@@ -5,7 +5,7 @@ use crate::format::*;
 use spate_sph::kernel::w;
 use spate_sph::{
     bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
-    Vector,
+    Vector, Walls,
 };
 use std::path::Path;
 
@@ -32,6 +32,66 @@ fn cells(length: f64, spacing: f64) -> (usize, f64) {
     (n, length / n as f64)
 }
 
+/// Virtual wall particles of the scene (SCHEME.md §7.1), or `None` without walls.
+fn walls<const D: usize>(scene: &Scene) -> Option<Walls<D>> {
+    if scene.walls.is_empty() {
+        return None;
+    }
+    let mut w = Walls::<D>::default();
+    for wall in &scene.walls {
+        match wall {
+            Wall::Segment {
+                start,
+                end,
+                normal,
+                spacing,
+                markers,
+            } => {
+                let t = [end[0] - start[0], end[1] - start[1]];
+                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                let (n, dv) = cells(len, *spacing);
+                let first = if markers[0] { -1i64 } else { 0 };
+                let last = n as i64 + i64::from(markers[1]);
+                for k in first..=last {
+                    let s = k as f64 * dv / len;
+                    w.push(
+                        vector(&[start[0] + s * t[0], start[1] + s * t[1]]),
+                        vector(normal),
+                        dv,
+                    );
+                }
+            }
+            Wall::Circle {
+                center,
+                radius,
+                spacing,
+            } => {
+                let per_quadrant =
+                    (0.5 * std::f64::consts::PI * radius / spacing).floor() as usize + 1;
+                let step = 0.5 * std::f64::consts::PI / per_quadrant as f64;
+                for k in 0..4 * per_quadrant {
+                    let a = k as f64 * step;
+                    let (c, s) = (a.cos(), a.sin());
+                    w.push(
+                        vector(&[center[0] + radius * c, center[1] + radius * s]),
+                        vector(&[-c, -s]),
+                        radius * step,
+                    );
+                }
+            }
+            Wall::End {
+                at,
+                normal,
+                spacing,
+            } => {
+                w.push(vector(&[*at]), vector(&[*normal]), *spacing);
+            }
+        }
+    }
+    w.merge_duplicates();
+    Some(w)
+}
+
 /// The solver constants of a scene.
 pub fn params(scene: &Scene, h0_max: f64) -> Params {
     let n = &scene.numerics;
@@ -54,6 +114,7 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
             StabilisationSpec::TwoShockRiemann => Stabilisation::TwoShockRiemann,
         },
         muscl: n.muscl,
+        h_coefficient: n.h_coefficient,
         nr_tolerance: n.newton_raphson.tolerance,
         nr_max_iterations: n.newton_raphson.max_iterations,
         nr_every_steps: n.newton_raphson.every_steps,
@@ -145,7 +206,12 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                 surface,
                 u,
                 v,
+                rotation_degrees,
             } => {
+                let (cr, sr) = (
+                    rotation_degrees.to_radians().cos(),
+                    rotation_degrees.to_radians().sin(),
+                );
                 let (nx, dx) = cells(size[0], *spacing);
                 let (ny, dy) = cells(size[1], *spacing);
                 let h0 = coef * 0.5 * (dx + dy);
@@ -162,10 +228,15 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                         let y = origin[1] + (j as f64 + 0.5) * dy;
                         let s = (x - origin[0]) / size[0];
                         let t = (y - origin[1]) / size[1];
+                        let (px, py) = (x - origin[0], y - origin[1]);
+                        let (uu, vv) = (bilinear(u, s, t), bilinear(v, s, t));
                         out.push(Seed {
-                            x: vector(&[x, y]),
+                            x: vector(&[
+                                origin[0] + cr * px - sr * py,
+                                origin[1] + sr * px + cr * py,
+                            ]),
                             surface: bilinear(surface, s, t),
-                            v: vector(&[bilinear(u, s, t), bilinear(v, s, t)]),
+                            v: vector(&[cr * uu - sr * vv, sr * uu + cr * vv]),
                             area: dx * dy,
                             h0,
                             lattice,
@@ -404,9 +475,11 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
             }],
         });
     }
+    let walls = walls::<D>(scene);
     let mut state = State {
         fluid: f,
         bottom,
+        walls,
         flat_elevation: flat_elevation(scene),
         time: 0.0,
         step: 0,

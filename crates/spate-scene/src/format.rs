@@ -28,6 +28,9 @@ pub struct Scene {
     /// Manning friction; omitted means no friction.
     #[serde(default)]
     pub friction: Option<Friction>,
+    /// Closed boundaries (walls); empty means none.
+    #[serde(default)]
+    pub walls: Vec<Wall>,
     /// The water initially present.
     pub fluid: Vec<FluidRegion>,
     /// What to write.
@@ -275,6 +278,45 @@ pub struct BedBlock {
     pub manning: f64,
 }
 
+/// A closed boundary made of virtual boundary particles (the guide's MVBP walls).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Wall {
+    /// 2-D straight wall from `start` to `end`.
+    Segment {
+        /// First end point.
+        start: [f64; 2],
+        /// Second end point.
+        end: [f64; 2],
+        /// Unit normal pointing into the water.
+        normal: [f64; 2],
+        /// Virtual particle spacing Δv (the guide suggests half the fluid spacing).
+        spacing: f64,
+        /// Add one virtual particle beyond the start / the end (use at box corners whose
+        /// water-side angle is below 180°, not at the edges of an opening).
+        #[serde(default)]
+        markers: [bool; 2],
+    },
+    /// 2-D circular wall with the water inside.
+    Circle {
+        /// Centre.
+        center: [f64; 2],
+        /// Radius (m).
+        radius: f64,
+        /// Virtual particle spacing Δv.
+        spacing: f64,
+    },
+    /// 1-D closed end at `at` with the water on the side `normal` (+1 or −1) points to.
+    End {
+        /// Position of the wall (m).
+        at: f64,
+        /// +1 when the water is at larger x, −1 when at smaller x.
+        normal: f64,
+        /// Virtual particle spacing Δv (sets the ghost offsets; half the fluid spacing).
+        spacing: f64,
+    },
+}
+
 /// A region of water at `t = 0`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -309,6 +351,10 @@ pub enum FluidRegion {
         u: [f64; 4],
         /// y velocity at SW, SE, NW, NE (m/s).
         v: [f64; 4],
+        /// Turn the block (and its velocities) by this angle about `origin` (degrees,
+        /// counter-clockwise), e.g. to fill a tank whose walls are not axis-aligned.
+        #[serde(default)]
+        rotation_degrees: f64,
     },
     /// 2-D disc of still or uniformly moving water on concentric rings (the guide's
     /// "circular distribution").

@@ -270,6 +270,90 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             }
         }
     }
+    for (k, w) in s.walls.iter().enumerate() {
+        let f = format!("walls[{k}]");
+        match w {
+            Wall::Segment {
+                start,
+                end,
+                normal,
+                spacing,
+                ..
+            } => {
+                if dim != 2 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "segment",
+                        "is a 2-D wall; use `end` in 1-D",
+                    );
+                    continue;
+                }
+                c.finite_all(&format!("{f}.start"), start);
+                c.finite_all(&format!("{f}.end"), end);
+                c.positive(format!("{f}.spacing"), *spacing);
+                let t = [end[0] - start[0], end[1] - start[1]];
+                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
+                if !(len > 0.0) {
+                    c.fail(format!("{f}.end"), end, "must differ from start");
+                } else if !((nl - 1.0).abs() < 1e-3) {
+                    c.fail(format!("{f}.normal"), normal, "must be a unit vector");
+                } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
+                    c.fail(
+                        format!("{f}.normal"),
+                        normal,
+                        "must be perpendicular to the segment",
+                    );
+                }
+                if !inside(start) || !inside(end) {
+                    c.fail(f.clone(), (start, end), "must lie inside the domain box");
+                }
+            }
+            Wall::Circle {
+                center,
+                radius,
+                spacing,
+            } => {
+                if dim != 2 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "circle",
+                        "is a 2-D wall; use `end` in 1-D",
+                    );
+                    continue;
+                }
+                c.finite_all(&format!("{f}.center"), center);
+                c.positive(format!("{f}.radius"), *radius);
+                c.positive(format!("{f}.spacing"), *spacing);
+            }
+            Wall::End {
+                at,
+                normal,
+                spacing,
+            } => {
+                if dim != 1 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "end",
+                        "is a 1-D wall; use `segment` or `circle` in 2-D",
+                    );
+                    continue;
+                }
+                c.finite(format!("{f}.at"), *at);
+                c.positive(format!("{f}.spacing"), *spacing);
+                if *normal != 1.0 && *normal != -1.0 {
+                    c.fail(
+                        format!("{f}.normal"),
+                        normal,
+                        "must be +1 (water at larger x) or -1",
+                    );
+                }
+                if !inside(&[*at]) {
+                    c.fail(format!("{f}.at"), at, "must lie inside the domain box");
+                }
+            }
+        }
+    }
     if let Some(fr) = &s.friction {
         c.positive("friction.min_depth", fr.min_depth);
     }
@@ -315,6 +399,7 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 surface,
                 u,
                 v,
+                rotation_degrees,
             } => {
                 if dim != 2 {
                     c.fail(
@@ -331,9 +416,21 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 c.finite_all(&format!("{f}.surface"), surface);
                 c.finite_all(&format!("{f}.u"), u);
                 c.finite_all(&format!("{f}.v"), v);
-                let far = [origin[0] + size[0], origin[1] + size[1]];
-                if !inside(origin) || !inside(&far) {
-                    c.fail(f.clone(), (origin, far), "must lie inside the domain box");
+                c.finite(format!("{f}.rotation_degrees"), *rotation_degrees);
+                let (cr, sr) = (
+                    rotation_degrees.to_radians().cos(),
+                    rotation_degrees.to_radians().sin(),
+                );
+                let corner =
+                    |a: f64, b: f64| [origin[0] + cr * a - sr * b, origin[1] + sr * a + cr * b];
+                let corners = [
+                    corner(0.0, 0.0),
+                    corner(size[0], 0.0),
+                    corner(0.0, size[1]),
+                    corner(size[0], size[1]),
+                ];
+                if corners.iter().any(|p| !inside(p)) {
+                    c.fail(f.clone(), corners, "must lie inside the domain box");
                 }
             }
             FluidRegion::Circle {

@@ -17,8 +17,10 @@ pub mod neighbours;
 pub mod params;
 pub mod solver;
 pub mod state;
+pub mod walls;
 
 pub use model::ModelChoice;
 pub use params::{Params, Stabilisation};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
+pub use walls::Walls;

@@ -94,6 +94,8 @@ pub struct ModelChoice {
     pub bed: bool,
     /// Manning friction on/off.
     pub friction: bool,
+    /// Closed boundaries (virtual wall particles) on/off.
+    pub walls: bool,
 }
 
 impl ModelChoice {
@@ -106,8 +108,8 @@ impl ModelChoice {
             Stabilisation::TwoShockRiemann => "riemann",
         };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}",
-            self.muscl as u8, self.bed as u8, self.friction as u8
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}",
+            self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }
 }

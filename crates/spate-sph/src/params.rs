@@ -27,6 +27,8 @@ pub struct Params {
     pub stabilisation: Stabilisation,
     /// MUSCL reconstruction with the minmod limiter in the stabilisation term.
     pub muscl: bool,
+    /// Smoothing-length coefficient `h0 = coef·Δx` of the fluid (sets the wall ghost mass).
+    pub h_coefficient: f64,
     /// Newton–Raphson relative tolerance on `|ρ − Σ m W|/ρ`.
     pub nr_tolerance: f64,
     /// Newton–Raphson iteration cap.

@@ -92,6 +92,8 @@ struct Scratch<const D: usize> {
     bed_grid: Option<CellGrid<D>>,
     /// Largest bottom-particle smoothing length.
     bed_h_max: f64,
+    /// Grid over the virtual wall particles (fixed for the run).
+    wall_grid: Option<CellGrid<D>>,
 }
 
 /// The solver of one run: its constants and the step chosen for its model.
@@ -99,48 +101,67 @@ pub struct Solver<const D: usize> {
     params: Params,
     model: ModelChoice,
     step_fn: StepFn<D>,
-    init_fn: fn(&mut Scratch<D>, &Params, &mut State<D>),
+    init_fn: InitFn<D>,
     scratch: Scratch<D>,
 }
 
-macro_rules! pick {
-    ($stab:ty, $m:expr, $b:expr, $f:expr) => {
-        match ($m, $b, $f) {
-            (false, false, false) => (
-                step_impl::<D, $stab, false, false, false> as StepFn<D>,
-                init_impl::<D, $stab, false, false, false>
-                    as fn(&mut Scratch<D>, &Params, &mut State<D>),
-            ),
-            (false, false, true) => (
-                step_impl::<D, $stab, false, false, true> as StepFn<D>,
-                init_impl::<D, $stab, false, false, true> as _,
-            ),
-            (false, true, false) => (
-                step_impl::<D, $stab, false, true, false> as StepFn<D>,
-                init_impl::<D, $stab, false, true, false> as _,
-            ),
-            (false, true, true) => (
-                step_impl::<D, $stab, false, true, true> as StepFn<D>,
-                init_impl::<D, $stab, false, true, true> as _,
-            ),
-            (true, false, false) => (
-                step_impl::<D, $stab, true, false, false> as StepFn<D>,
-                init_impl::<D, $stab, true, false, false> as _,
-            ),
-            (true, false, true) => (
-                step_impl::<D, $stab, true, false, true> as StepFn<D>,
-                init_impl::<D, $stab, true, false, true> as _,
-            ),
-            (true, true, false) => (
-                step_impl::<D, $stab, true, true, false> as StepFn<D>,
-                init_impl::<D, $stab, true, true, false> as _,
-            ),
-            (true, true, true) => (
-                step_impl::<D, $stab, true, true, true> as StepFn<D>,
-                init_impl::<D, $stab, true, true, true> as _,
-            ),
-        }
-    };
+type InitFn<const D: usize> = fn(&mut Scratch<D>, &Params, &mut State<D>);
+
+/// The step and initialisation monomorphised for one combination of parts. The four
+/// `sel_*` functions turn the run-time choice into const generics once, at assembly.
+fn fns<
+    const D: usize,
+    S: StabilisationTerm,
+    const MUSCL: bool,
+    const BED: bool,
+    const FRIC: bool,
+    const WALLS: bool,
+>() -> (StepFn<D>, InitFn<D>) {
+    (
+        step_impl::<D, S, MUSCL, BED, FRIC, WALLS>,
+        init_impl::<D, S, MUSCL, BED, FRIC, WALLS>,
+    )
+}
+
+fn sel_w<const D: usize, S: StabilisationTerm, const M: bool, const B: bool, const F: bool>(
+    w: bool,
+) -> (StepFn<D>, InitFn<D>) {
+    if w {
+        fns::<D, S, M, B, F, true>()
+    } else {
+        fns::<D, S, M, B, F, false>()
+    }
+}
+
+fn sel_f<const D: usize, S: StabilisationTerm, const M: bool, const B: bool>(
+    f: bool,
+    w: bool,
+) -> (StepFn<D>, InitFn<D>) {
+    if f {
+        sel_w::<D, S, M, B, true>(w)
+    } else {
+        sel_w::<D, S, M, B, false>(w)
+    }
+}
+
+fn sel_b<const D: usize, S: StabilisationTerm, const M: bool>(
+    b: bool,
+    f: bool,
+    w: bool,
+) -> (StepFn<D>, InitFn<D>) {
+    if b {
+        sel_f::<D, S, M, true>(f, w)
+    } else {
+        sel_f::<D, S, M, false>(f, w)
+    }
+}
+
+fn sel_m<const D: usize, S: StabilisationTerm>(m: ModelChoice) -> (StepFn<D>, InitFn<D>) {
+    if m.muscl {
+        sel_b::<D, S, true>(m.bed, m.friction, m.walls)
+    } else {
+        sel_b::<D, S, false>(m.bed, m.friction, m.walls)
+    }
 }
 
 impl<const D: usize> Solver<D> {
@@ -152,18 +173,17 @@ impl<const D: usize> Solver<D> {
             muscl: params.muscl,
             bed: state.bottom.is_some(),
             friction,
+            walls: state.walls.is_some(),
         };
         let (step_fn, init_fn) = match params.stabilisation {
-            Stabilisation::ArtificialViscosity { .. } => {
-                pick!(ArtificialViscosity, model.muscl, model.bed, model.friction)
-            }
-            Stabilisation::LaxFriedrichs => {
-                pick!(LaxFriedrichs, model.muscl, model.bed, model.friction)
-            }
-            Stabilisation::TwoShockRiemann => {
-                pick!(TwoShockRiemann, model.muscl, model.bed, model.friction)
-            }
+            Stabilisation::ArtificialViscosity { .. } => sel_m::<D, ArtificialViscosity>(model),
+            Stabilisation::LaxFriedrichs => sel_m::<D, LaxFriedrichs>(model),
+            Stabilisation::TwoShockRiemann => sel_m::<D, TwoShockRiemann>(model),
         };
+        let wall_grid = state.walls.as_ref().map(|w| {
+            let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
+            CellGrid::build(&w.x, 2.0 * h0_max)
+        });
         let (bed_grid, bed_h_max) = match &state.bottom {
             Some(b) => {
                 let hmax = b.h.iter().cloned().fold(0.0, f64::max);
@@ -180,6 +200,7 @@ impl<const D: usize> Solver<D> {
                 lists: None,
                 bed_grid,
                 bed_h_max,
+                wall_grid,
             },
         }
     }
@@ -208,6 +229,19 @@ impl<const D: usize> Solver<D> {
     /// The time of output `k` (exact `k·interval`, never an accumulated sum).
     pub fn output_time(&self, k: u64) -> f64 {
         k as f64 * self.params.output_interval
+    }
+}
+
+/// The walls and their grid when the model has walls (`None` compiles the wall code away).
+#[inline(always)]
+fn wall_parts<'a, const D: usize, const WALLS: bool>(
+    sc: &'a Scratch<D>,
+    st: &'a State<D>,
+) -> Option<(&'a crate::walls::Walls<D>, &'a CellGrid<D>)> {
+    if WALLS {
+        st.walls.as_ref().zip(sc.wall_grid.as_ref())
+    } else {
+        None
     }
 }
 
@@ -287,6 +321,7 @@ fn init_impl<
     const MUSCL: bool,
     const BED: bool,
     const FRIC: bool,
+    const WALLS: bool,
 >(
     sc: &mut Scratch<D>,
     p: &Params,
@@ -305,6 +340,7 @@ fn init_impl<
     let reach: Vec<f64> = st.fluid.h0.iter().map(|h| h * REACH_MARGIN).collect();
     let lists = NeighbourLists::build(&st.fluid.x, &reach);
     let f = &st.fluid;
+    let walls = wall_parts::<D, WALLS>(sc, st);
     let sums: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -314,6 +350,20 @@ fn init_impl<
                 let r = (f.x[i] - f.x[j as usize]).norm();
                 s += f.mass[j as usize] * w::<D>(r, h);
             }
+            if let Some((wl, grid)) = walls {
+                wl.for_each_ghost(
+                    grid,
+                    &f.x[i],
+                    &f.v[i],
+                    h,
+                    h,
+                    f.mass[i],
+                    p.h_coefficient,
+                    |r, _, mg| {
+                        s += mg * w::<D>(r.norm(), h);
+                    },
+                );
+            }
             s
         })
         .collect();
@@ -322,7 +372,7 @@ fn init_impl<
     let h0 = st.fluid.h0.clone();
     st.fluid.h.copy_from_slice(&h0);
     sc.lists = Some(lists);
-    finish_density::<D, S, MUSCL>(sc, p, st);
+    finish_density::<D, S, MUSCL, WALLS>(sc, p, st);
     st.initial_mass = st.total_mass();
 }
 
@@ -333,6 +383,7 @@ fn step_impl<
     const MUSCL: bool,
     const BED: bool,
     const FRIC: bool,
+    const WALLS: bool,
 >(
     sc: &mut Scratch<D>,
     p: &Params,
@@ -354,7 +405,46 @@ fn step_impl<
     } else {
         0.0
     };
-    let (cfl_dt, limiter) = courant_dt(p, st, bed_h_min);
+    let (mut cfl_dt, mut limiter) = courant_dt(p, st, bed_h_min);
+    if let Some((wl, grid)) = wall_parts::<D, WALLS>(sc, st) {
+        // wall limit 0.5·|r|²/|v·r| over the ghosts (SCHEME.md §14 item 2, corrected)
+        let f = &st.fluid;
+        let (wdt, wi) = (0..f.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut lim = f64::INFINITY;
+                wl.for_each_ghost(
+                    grid,
+                    &f.x[i],
+                    &f.v[i],
+                    f.h[i],
+                    f.h0[i],
+                    f.mass[i],
+                    p.h_coefficient,
+                    |r, _, _| {
+                        let vr = f.v[i].dot(&r).abs();
+                        if vr > 0.0 {
+                            lim = lim.min(0.5 * r.norm_squared() / vr);
+                        }
+                    },
+                );
+                (p.courant * lim, i)
+            })
+            .reduce(
+                || (f64::INFINITY, usize::MAX),
+                |a, b| {
+                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+                        b
+                    } else {
+                        a
+                    }
+                },
+            );
+        if wdt < cfl_dt {
+            cfl_dt = wdt;
+            limiter = wi;
+        }
+    }
     let mut dt = if p.variable_dt {
         cfl_dt.min(p.dt_max)
     } else {
@@ -390,6 +480,7 @@ fn step_impl<
     }
     let lists = sc.lists.as_ref().expect("lists were just built");
     let f = &st.fluid;
+    let walls = wall_parts::<D, WALLS>(sc, st);
     let g = p.g;
     let rw = p.rho_w;
     // per-particle constants, so the pair loop pays no sqrt, division or power per pair
@@ -476,6 +567,37 @@ fn step_impl<
                     acc -= mj * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
                 }
                 ar += aj.vol * (vi - vj).dot(&gi);
+            }
+            if let Some((wl, grid)) = walls {
+                let ci = (g * di).sqrt();
+                wl.for_each_ghost(
+                    grid,
+                    &xi,
+                    &vi,
+                    hi,
+                    f.h0[i],
+                    f.mass[i],
+                    p.h_coefficient,
+                    |r, vg, mg| {
+                        let r2 = r.norm_squared();
+                        if r2 < COINCIDENT {
+                            return;
+                        }
+                        let rn = r2.sqrt();
+                        let grad = r * (ai.k.slope(rn) / rn);
+                        if S::RIEMANN {
+                            let n = r / rn;
+                            let ds = two_shock_depth(g, di, di, vg.dot(&n), vi.dot(&n));
+                            let pstar = 0.5 * g * rw * ds * ds;
+                            acc -= grad * (mg * pstar * 2.0 * bi / (rhoi * rhoi));
+                        } else {
+                            // ghost pair: ρ̄ = ρ_i, h̄ = h_i, c̄ = c_i (SCHEME.md §14 item 1)
+                            let pi = stab.pi(r.dot(&(vi - vg)), r2, ci, hi, rhoi);
+                            acc -= grad * (mg * (g / rw * bi + pi));
+                        }
+                        ar += (mg / rhoi) * (vi - vg).dot(&grad);
+                    },
+                );
             }
             // friction coefficient k with S_f = k·v (applied semi-implicitly in the kick)
             let k = if FRIC {
@@ -569,8 +691,8 @@ fn step_impl<
     // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
     let nr = st.step.is_multiple_of(u64::from(p.nr_every_steps.max(1)));
     sc.lists = None;
-    let (nr_max, nr_fail) = density_solve::<D>(sc, p, st, &rho_pred, nr);
-    finish_density::<D, S, MUSCL>(sc, p, st);
+    let (nr_max, nr_fail) = density_solve::<D, WALLS>(sc, p, st, &rho_pred, nr);
+    finish_density::<D, S, MUSCL, WALLS>(sc, p, st);
 
     // ---- 6. time, counters, checks ---------------------------------------------------
     st.step += 1;
@@ -622,7 +744,7 @@ fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
 /// Per-particle depth solve from the starting densities `rho_start`: Newton–Raphson when
 /// `nr`, otherwise the predictor is final. Returns the largest iteration count and the number
 /// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
-fn density_solve<const D: usize>(
+fn density_solve<const D: usize, const WALLS: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -641,6 +763,7 @@ fn density_solve<const D: usize>(
         return (0, 0);
     }
     let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+    let walls = wall_parts::<D, WALLS>(sc, st);
     loop {
         let lists = NeighbourLists::build(&f.x, &reach);
         let dim = D as f64;
@@ -668,6 +791,22 @@ fn density_solve<const D: usize>(
                             s += f.mass[j] * k.value(r);
                             alpha -= f.mass[j] * r * k.slope(r);
                         }
+                    }
+                    if let Some((wl, grid)) = walls {
+                        wl.for_each_ghost(
+                            grid,
+                            &xi,
+                            &f.v[i],
+                            h,
+                            h0,
+                            m,
+                            p.h_coefficient,
+                            |r, _, mg| {
+                                let r = r.norm();
+                                s += mg * k.value(r);
+                                alpha -= mg * r * k.slope(r);
+                            },
+                        );
                     }
                     let res = rho - s;
                     converged = res.abs() < p.nr_tolerance * rho;
@@ -714,7 +853,7 @@ fn density_solve<const D: usize>(
 
 /// After the depth is final: α (Ω), and the MUSCL gradients (with the kernel-gradient
 /// correction matrix) the next step's stabilisation uses.
-fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
+fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool, const WALLS: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -722,6 +861,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     let lists = sc.lists.as_ref().expect("density solve leaves lists");
     let f = &st.fluid;
     let rw = p.rho_w;
+    let walls = wall_parts::<D, WALLS>(sc, st);
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
     let out: Vec<(f64, Grads<D>)> = (0..f.len())
         .into_par_iter()
@@ -753,6 +893,21 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                         }
                     }
                 }
+            }
+            if let Some((wl, grid)) = walls {
+                wl.for_each_ghost(
+                    grid,
+                    &xi,
+                    &f.v[i],
+                    h,
+                    f.h0[i],
+                    f.mass[i],
+                    p.h_coefficient,
+                    |r, _, mg| {
+                        let r = r.norm();
+                        alpha -= mg * r * k.slope(r);
+                    },
+                );
             }
             if MUSCL {
                 if let Some(l) = correction(&m) {

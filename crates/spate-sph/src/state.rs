@@ -167,6 +167,9 @@ pub struct State<const D: usize> {
     pub fluid: Fluid<D>,
     /// Bottom particles; `None` for a flat bed (no bed code runs).
     pub bottom: Option<BottomParticles<D>>,
+    /// Virtual wall particles; `None` when the scene has no closed boundary (no wall code runs).
+    #[serde(default)]
+    pub walls: Option<crate::walls::Walls<D>>,
     /// Elevation of a flat bed (used when `bottom` is `None`).
     pub flat_elevation: f64,
     /// Simulated time (s).

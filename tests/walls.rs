@@ -1,0 +1,150 @@
+//! Closed boundaries (virtual boundary particles): still water stays still next to straight
+//! and 45° walls, a long sloshing run leaks no particle, 1-D closed ends hold still water.
+
+mod support;
+use spate_scene::Scene;
+use support::*;
+
+/// (max speed, mean and max |d/d0 − 1| of the first row within `row` of a wall, interior max).
+fn still<const D: usize>(
+    run: &mut spate_scene::Run<D>,
+    k: u64,
+    wall_distance: impl Fn(&[f64]) -> f64,
+    row: f64,
+) -> (f64, f64, f64, f64) {
+    let n0 = run.state.fluid.len();
+    let m0 = run.state.total_mass();
+    let mut vmax = 0.0f64;
+    run_to_output(run, k, |r, _| {
+        vmax = r
+            .state
+            .fluid
+            .v
+            .iter()
+            .map(|v| v.norm())
+            .fold(vmax, f64::max);
+    });
+    assert_eq!(run.state.fluid.len(), n0, "a particle left the tank");
+    assert_eq!(run.state.total_mass(), m0);
+    let f = &run.state.fluid;
+    let (mut sum, mut cnt, mut worst, mut inner) = (0.0, 0usize, 0.0f64, 0.0f64);
+    for i in 0..f.len() {
+        let p: Vec<f64> = f.x[i].iter().copied().collect();
+        let wd = wall_distance(&p);
+        assert!(wd > 0.0, "particle {i} at {p:?} is outside the walls");
+        let e = (depth(run, i) / 0.1 - 1.0).abs();
+        if wd < row {
+            sum += e;
+            cnt += 1;
+            worst = worst.max(e);
+        } else if wd > 3.0 * row {
+            inner = inner.max(e);
+        }
+    }
+    let vend = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(vend < 5e-3, "spurious speed {vend} m/s after 5 s");
+    (vmax, sum / cnt as f64, worst, inner)
+}
+
+#[test]
+fn still_water_in_a_closed_box_and_a_45_degree_tank() {
+    let mut boxed = build2(&scene("still-water-box-2d"));
+    let b = still(
+        &mut boxed,
+        10,
+        |p| p[0].min(p[1]).min(1.0 - p[0]).min(1.0 - p[1]),
+        0.02,
+    );
+    let half = 0.8 * std::f64::consts::FRAC_1_SQRT_2;
+    let mut diamond = build2(&scene("still-water-diamond-2d"));
+    let d = still(
+        &mut diamond,
+        10,
+        |p| (half - (p[0] - 1.0).abs() - (p[1] - 1.0).abs()) * std::f64::consts::FRAC_1_SQRT_2,
+        0.02,
+    );
+    for (name, r) in [("axis-aligned box", b), ("45° tank", d)] {
+        eprintln!("{name}, 5 s: max speed over the run {:.2e} m/s (below 5e-3 at the end); first-row depth error mean {:.2e}, max {:.2e}; interior max {:.2e}", r.0, r.1, r.2, r.3);
+    }
+    for r in [b, d] {
+        assert!(
+            r.0 < 0.04,
+            "spurious speed {} (start-up transient included)",
+            r.0
+        );
+        assert!(r.1 < 8e-3, "mean first-row depth error {}", r.1);
+        assert!(r.2 < 0.035, "worst first-row depth error {}", r.2);
+        assert!(r.3 < 6e-3, "interior depth error {}", r.3);
+    }
+    // the inclined walls must do as well as the axis-aligned ones (rotation-invariant clamp)
+    assert!(
+        d.1 < 1.5 * b.1,
+        "45° walls worse than axis-aligned: {} vs {}",
+        d.1,
+        b.1
+    );
+}
+
+#[test]
+fn sloshing_tank_leaks_no_particle_in_sixty_seconds() {
+    let mut run = build2(&scene("sloshing-tank-2d"));
+    let n0 = run.state.fluid.len();
+    let m0 = run.state.total_mass();
+    let mut leaked = 0usize;
+    let mut max_speed = 0.0f64;
+    run_to_output(&mut run, 60, |r, _| {
+        let f = &r.state.fluid;
+        leaked = leaked.max(
+            f.x.iter()
+                .filter(|x| !(0.0..=2.0).contains(&x[0]) || !(0.0..=0.5).contains(&x[1]))
+                .count(),
+        );
+        max_speed = f.v.iter().map(|v| v.norm()).fold(max_speed, f64::max);
+    });
+    eprintln!("sloshing 60 s: {} particles, {leaked} outside the tank at any output, max speed {max_speed:.3} m/s", run.state.fluid.len());
+    assert_eq!(leaked, 0);
+    assert_eq!(run.state.fluid.len(), n0);
+    assert_eq!(run.state.total_mass(), m0, "mass must be conserved exactly");
+    assert!(max_speed > 0.05, "the tank must actually slosh");
+    assert!(all_finite(&run));
+}
+
+#[test]
+fn closed_ends_hold_still_water_in_1d() {
+    let text = r#"{
+      "name": "closed-1d", "dimension": 1,
+      "numerics": { "stabilisation": { "kind": "lax_friedrichs" }, "muscl": true,
+                    "time_step": { "variable": true, "max": 1.0, "courant": 0.4 } },
+      "time": { "end": 100.0, "output_interval": 10.0 },
+      "domain": { "min": [0.0], "max": [100.0] },
+      "bed": { "type": "flat", "elevation": 0.0 },
+      "walls": [ { "type": "end", "at": 0.0, "normal": 1.0, "spacing": 0.5 },
+                 { "type": "end", "at": 100.0, "normal": -1.0, "spacing": 0.5 } ],
+      "fluid": [ { "type": "block_1d", "from": 0.0, "to": 100.0, "spacing": 1.0, "surface": [2.0, 2.0], "velocity": [0.0, 0.0] } ]
+    }"#;
+    let scene = Scene::from_json(text, std::path::Path::new("closed-1d.json")).unwrap();
+    let mut run = build1(&scene);
+    let n0 = run.state.fluid.len();
+    let mut vmax = 0.0f64;
+    run_to_output(&mut run, 10, |r, _| {
+        vmax = r
+            .state
+            .fluid
+            .v
+            .iter()
+            .map(|v| v.norm())
+            .fold(vmax, f64::max)
+    });
+    let f = &run.state.fluid;
+    let worst = (0..f.len())
+        .map(|i| (depth(&run, i) / 2.0 - 1.0).abs())
+        .fold(0.0, f64::max);
+    let (lo, hi) =
+        f.x.iter()
+            .fold((f64::MAX, f64::MIN), |a, x| (a.0.min(x[0]), a.1.max(x[0])));
+    eprintln!("1-D closed ends, 100 s: max speed {vmax:.2e} m/s, worst depth error {worst:.2e}, particles span [{lo:.3}, {hi:.3}]");
+    assert_eq!(f.len(), n0);
+    assert!(lo > 0.0 && hi < 100.0, "a particle crossed a closed end");
+    assert!(vmax < 0.01, "spurious speed {vmax}");
+    assert!(worst < 0.01, "depth error {worst}");
+}

@@ -294,9 +294,9 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 let t = [end[0] - start[0], end[1] - start[1]];
                 let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
                 let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
-                if !(len > 0.0) {
+                if len.is_nan() || len <= 0.0 {
                     c.fail(format!("{f}.end"), end, "must differ from start");
-                } else if !((nl - 1.0).abs() < 1e-3) {
+                } else if nl.is_nan() || (nl - 1.0).abs() >= 1e-3 {
                     c.fail(format!("{f}.normal"), normal, "must be a unit vector");
                 } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
                     c.fail(

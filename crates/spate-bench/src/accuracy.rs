@@ -658,3 +658,42 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn jobs() -> PathBuf {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"))
+    }
+
+    #[test]
+    fn spacing_scales_fluid_and_bed() {
+        let mut s = Scene::from_path(&jobs().join("dam-break-1d-wet.json")).unwrap();
+        assert_eq!(spacings(&s), "10/20");
+        scale_spacing(&mut s, 0.5);
+        assert_eq!(spacings(&s), "5/10");
+        let Bed::PlaneSlope { spacing, .. } = s.bed else {
+            panic!("the wet dam break has a plane-slope bed");
+        };
+        assert_eq!(spacing, 5.0);
+        let mut t = Scene::from_path(&jobs().join("thacker-2d.json")).unwrap();
+        scale_spacing(&mut t, 2.0);
+        assert_eq!(spacings(&t), "100");
+        assert!(matches!(t.bed, Bed::Paraboloid { spacing, .. } if spacing == 100.0));
+    }
+
+    #[test]
+    fn every_case_has_its_scene_and_a_window_inside_the_domain() {
+        for c in cases(false).unwrap() {
+            let s = Scene::from_path(&jobs().join(format!("{}.json", c.name))).unwrap();
+            if let Some(t) = c.t_compare {
+                assert!(s.time.end >= t, "{}", c.name);
+            }
+            if let Some((lo, hi)) = c.window {
+                assert!(s.domain.min[0] < lo && hi < s.domain.max[0], "{}", c.name);
+            }
+            assert!(c.factors.len() >= 3, "{}: 3-4 resolutions", c.name);
+        }
+    }
+}

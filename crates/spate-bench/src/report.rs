@@ -157,3 +157,20 @@ pub fn pct(x: f64) -> String {
         format!("{p:.4}")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_and_numbers() {
+        let mut t = Table::new(&["case", "n"]);
+        t.push(vec!["a".into(), "10".into()]);
+        assert_eq!(t.to_markdown(), "| case | n |\n|---|---:|\n| a | 10 |\n");
+        assert_eq!(t.to_text(), "case   n\n----  --\na     10\n");
+        assert_eq!(sci(460_000.0), "4.60e5");
+        assert_eq!(pct(0.0013), "0.130");
+        assert_eq!(pct(0.00085), "0.0850");
+        assert_eq!(pct(0.25), "25.0");
+    }
+}

@@ -332,3 +332,21 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scaling_scene_has_about_ten_thousand_particles_at_10_m() {
+        let s = scene(10.0).unwrap();
+        let Simulation::D2(run) = s.build(Path::new(".")).unwrap() else {
+            panic!("2-D scene");
+        };
+        assert_eq!(run.state.fluid.len(), 101 * 101);
+        assert!(run.state.bottom.is_none(), "flat bed: no bed code");
+        let f = frame_of(&run, s.physics.rho_w);
+        assert_eq!(f.len(), run.state.fluid.len());
+        assert!(f.validate().is_ok());
+    }
+}

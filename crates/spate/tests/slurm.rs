@@ -465,3 +465,100 @@ fn cancelled_job_resumes_by_resubmission_and_nothing_reaches_a_shell() {
         "nothing from the manifest is in the script"
     );
 }
+
+/// Writes the wet dam break of jobs/dam-break-1d-wet.json with its spacings divided by `f`.
+fn refined_scene(dir: &std::path::Path, f: f64) -> std::path::PathBuf {
+    let root =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs/dam-break-1d-wet.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root).unwrap()).unwrap();
+    v["name"] = serde_json::json!(format!("dam-break-1d-wet-x{f:.2}"));
+    v["bed"]["spacing"] = serde_json::json!(10.0 / f);
+    v["fluid"][0]["spacing"] = serde_json::json!(10.0 / f);
+    v["fluid"][1]["spacing"] = serde_json::json!(20.0 / f);
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join(format!("wet-x{f:.2}.json"));
+    std::fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    p
+}
+
+/// The headline test with the real worker: a scene whose work is longer than its 1-minute
+/// slot. Slurm's `--signal=B:USR1@30` reaches the worker, it checkpoints and exits 75, Slurm
+/// requeues it, it resumes, and the output is bit-identical to an uninterrupted run. The scene
+/// is refined until the uninterrupted run takes at least 40 s on this machine and build.
+#[test]
+fn real_worker_longer_than_its_slot() {
+    if !have_slurm("real_worker_longer_than_its_slot") {
+        return;
+    }
+    let worker = common::real_worker();
+    let e = Env::new();
+    let scenes = e.tmp.path().join("scenes");
+    let mut f = 5.0;
+    let (scene, reference, wall) = loop {
+        let scene = refined_scene(&scenes, f);
+        let dir = e.tmp.path().join(format!("reference-{f:.2}"));
+        let t0 = Instant::now();
+        let out = common::real_reference(&worker, &scene, &dir);
+        let w = t0.elapsed().as_secs_f64();
+        eprintln!("spacing / {f:.2}: uninterrupted run {w:.1} s");
+        if w >= 40.0 {
+            break (scene, out, w);
+        }
+        assert!(f < 60.0, "cannot make the scene long enough");
+        // work ~ f^2 (particles x steps)
+        f *= ((48.0 / w.max(0.5)).sqrt()).clamp(1.1, 4.0);
+    };
+    let run = |args: &[&str]| {
+        let o = e.cmd(args).env("SPATE_WORKER", &worker).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let t1 = Instant::now();
+    let id = run(&[
+        "submit",
+        scene.to_str().unwrap(),
+        "--backend",
+        "slurm",
+        "--budget",
+        "1m",
+        "--grace",
+        "30s",
+        "--max-attempts",
+        "12",
+    ]);
+    let m = e.wait_for(&id, 900, "terminal", |m| m.state.is_terminal());
+    eprintln!(
+        "real worker, {wall:.1} s of work in 1-minute slots: {} after {:.1} s\n{}",
+        m.state,
+        t1.elapsed().as_secs_f64(),
+        describe(&m)
+    );
+    assert_eq!(
+        m.state,
+        JobState::Done,
+        "{}\n{}",
+        describe(&m),
+        job_out(&e, &id)
+    );
+    assert!(
+        m.attempts.len() >= 2,
+        "expected at least one requeue:\n{}",
+        describe(&m)
+    );
+    let job = m.backend.job_id.clone().unwrap();
+    for (i, a) in m.attempts.iter().enumerate() {
+        assert_eq!(a.backend_job_id.as_deref(), Some(job.as_str()));
+        assert_eq!(
+            a.slurm_restart_count,
+            if i == 0 { None } else { Some(i as u32) }
+        );
+        let want = if i + 1 == m.attempts.len() { 0 } else { 75 };
+        assert_eq!(a.exit_code, Some(want), "{}", describe(&m));
+    }
+    common::same_outputs(&reference, &e.store().job(&id).unwrap().output_dir());
+}

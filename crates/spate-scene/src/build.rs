@@ -110,8 +110,8 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
             StabilisationSpec::ArtificialViscosity { alpha } => {
                 Stabilisation::ArtificialViscosity { alpha }
             }
-            StabilisationSpec::LaxFriedrichs => Stabilisation::LaxFriedrichs,
-            StabilisationSpec::TwoShockRiemann => Stabilisation::TwoShockRiemann,
+            StabilisationSpec::LaxFriedrichs {} => Stabilisation::LaxFriedrichs,
+            StabilisationSpec::TwoShockRiemann {} => Stabilisation::TwoShockRiemann,
         },
         muscl: n.muscl,
         h_coefficient: n.h_coefficient,

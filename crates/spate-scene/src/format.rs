@@ -76,9 +76,9 @@ pub enum StabilisationSpec {
         alpha: f64,
     },
     /// Option 2: Lax–Friedrichs flux.
-    LaxFriedrichs,
+    LaxFriedrichs {},
     /// Option 3: two-shock Riemann solver.
-    TwoShockRiemann,
+    TwoShockRiemann {},
 }
 
 /// Numerical options.

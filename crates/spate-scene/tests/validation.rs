@@ -1,0 +1,179 @@
+//! Bad scenes give clear errors: each names the file, the field, the value and what is valid.
+
+use spate_scene::{Scene, SceneError};
+use std::path::Path;
+
+const GOOD: &str = r#"{
+  "name": "t", "dimension": 1,
+  "numerics": { "stabilisation": { "kind": "lax_friedrichs" }, "muscl": false,
+                "time_step": { "variable": true, "max": 10.0, "courant": 0.4 } },
+  "time": { "end": 10.0, "output_interval": 1.0 },
+  "domain": { "min": [0.0], "max": [100.0] },
+  "bed": { "type": "flat", "elevation": 0.0 },
+  "fluid": [ { "type": "block_1d", "from": 0.0, "to": 50.0, "spacing": 1.0, "surface": [1.0, 1.0], "velocity": [0.0, 0.0] } ]
+}"#;
+
+fn with(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(GOOD).unwrap();
+    edit(&mut v);
+    v.to_string()
+}
+
+fn problems(text: &str) -> String {
+    match Scene::from_json(text, Path::new("scene.json")) {
+        Ok(_) => panic!("accepted a bad scene"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn good_scene_is_accepted_and_builds() {
+    let s = Scene::from_json(GOOD, Path::new("scene.json")).unwrap();
+    assert!(s.build(Path::new(".")).is_ok());
+}
+
+#[test]
+fn malformed_json_names_line_and_column() {
+    let msg = problems("{ \"name\": \"t\",\n  \"dimension\": 1,, }");
+    assert!(msg.starts_with("scene.json:2:"), "{msg}");
+}
+
+#[test]
+fn unknown_field_is_an_error_naming_it() {
+    let msg = problems(&with(|v| v["numerics"]["courrant"] = 0.4.into()));
+    assert!(msg.contains("courrant"), "{msg}");
+    let msg = problems(&with(|v| {
+        v["numerics"]["stabilisation"]["alpha"] = 2.0.into()
+    }));
+    assert!(
+        msg.contains("alpha"),
+        "an alpha on Lax–Friedrichs must not be silently ignored: {msg}"
+    );
+}
+
+#[test]
+fn each_problem_is_reported_with_field_value_and_range() {
+    let msg = problems(&with(|v| {
+        v["numerics"]["time_step"]["courant"] = 1.5.into();
+        v["fluid"][0]["spacing"] = (-1.0).into();
+        v["time"]["end"] = 0.0.into();
+    }));
+    assert!(
+        msg.contains("`numerics.time_step.courant` = 1.5: must be in (0, 1)"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("`fluid[0].spacing` = -1.0: must be a finite number > 0"),
+        "{msg}"
+    );
+    assert!(msg.contains("`time.end` = 0.0"), "{msg}");
+    assert!(msg.starts_with("scene.json is not a valid scene"), "{msg}");
+}
+
+#[test]
+fn block_outside_the_domain_and_wrong_dimension() {
+    let msg = problems(&with(|v| v["fluid"][0]["to"] = 150.0.into()));
+    assert!(
+        msg.contains("`fluid[0]`") && msg.contains("inside the domain box"),
+        "{msg}"
+    );
+    let msg = problems(&with(|v| {
+        v["domain"]["min"] = serde_json::json!([0.0, 0.0])
+    }));
+    assert!(
+        msg.contains("`domain.min`") && msg.contains("1 components"),
+        "{msg}"
+    );
+    let msg = problems(&with(|v| v["dimension"] = 3.into()));
+    assert!(msg.contains("`dimension` = 3: must be 1 or 2"), "{msg}");
+}
+
+#[test]
+fn bed_file_paths_are_checked() {
+    let msg = problems(&with(|v| {
+        v["bed"] = serde_json::json!({"type": "file", "path": "../etc/passwd"})
+    }));
+    assert!(
+        msg.contains("`bed.path`") && msg.contains("`..` is not allowed"),
+        "{msg}"
+    );
+    let msg = problems(&with(|v| {
+        v["bed"] = serde_json::json!({"type": "file", "path": "/etc/passwd"})
+    }));
+    assert!(msg.contains("not absolute"), "{msg}");
+    // a missing file is an error when the scene is built, naming the file
+    let s = Scene::from_json(
+        &with(|v| v["bed"] = serde_json::json!({"type": "file", "path": "nope.txt"})),
+        Path::new("scene.json"),
+    )
+    .unwrap();
+    let err = s
+        .build(Path::new("/tmp"))
+        .err()
+        .expect("missing bed file accepted");
+    assert!(
+        matches!(err, SceneError::Read { .. }) && err.to_string().contains("/tmp/nope.txt"),
+        "{err}"
+    );
+}
+
+#[test]
+fn malformed_bed_file_row_names_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bed.txt"),
+        "# x b n h l\n0.5 0 0 1.2 1\n1.5 zero 0 1.2 1\n",
+    )
+    .unwrap();
+    let s = Scene::from_json(
+        &with(|v| v["bed"] = serde_json::json!({"type": "file", "path": "bed.txt"})),
+        Path::new("scene.json"),
+    )
+    .unwrap();
+    let msg = s
+        .build(dir.path())
+        .err()
+        .expect("bad row accepted")
+        .to_string();
+    assert!(
+        msg.contains("bed.txt:3") && msg.contains("column 2 (elevation) is `zero`"),
+        "{msg}"
+    );
+    std::fs::write(dir.path().join("bed.txt"), "0.5 0 0 1.2\n").unwrap();
+    let msg = s.build(dir.path()).err().unwrap().to_string();
+    assert!(
+        msg.contains("bed.txt:1") && msg.contains("has 4 columns, expected 5"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn all_dry_scene_is_refused() {
+    let msg = match Scene::from_json(
+        &with(|v| v["fluid"][0]["surface"] = serde_json::json!([-1.0, -1.0])),
+        Path::new("s.json"),
+    )
+    .unwrap()
+    .build(Path::new("."))
+    {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("an all-dry scene was built"),
+    };
+    assert!(msg.contains("every point is dry"), "{msg}");
+}
+
+#[test]
+fn every_shipped_scene_parses_and_builds() {
+    let jobs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&jobs).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "json") {
+            let s = Scene::from_path(&p).unwrap_or_else(|e| panic!("{e}"));
+            s.build(&jobs)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 9, "only {n} scenes found");
+}

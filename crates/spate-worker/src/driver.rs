@@ -240,7 +240,9 @@ fn with_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> R
                 .num_threads(n.max(1))
                 .build()
                 .map_err(|e| Fail::new(Exit::Io, format!("cannot start {n} threads: {e}")))?;
-            Ok(pool.install(f))
+            // `install` runs `f` on a pool thread: carry this thread's log subscriber over.
+            let dispatch = tracing::dispatcher::get_default(|d| d.clone());
+            Ok(pool.install(|| tracing::dispatcher::with_default(&dispatch, f)))
         }
     }
 }

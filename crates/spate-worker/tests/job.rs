@@ -1,0 +1,100 @@
+//! Job mode (`spate-worker --job DIR`): the worker reads the manifest's policy and records its
+//! attempts, progress and latest checkpoint in it; threads do not change the bits.
+
+mod common;
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::*;
+use spate_jobs::{JobSpec, JobState, Store};
+
+#[test]
+fn job_folder_attempts_are_recorded_in_the_manifest() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let store = Store::at(tmp.path().join("store"));
+    store.init().expect("init");
+    let job = store
+        .create_job(
+            &scene("wet-1d"),
+            JobSpec {
+                name: "wet".into(),
+                ..JobSpec::default()
+            },
+        )
+        .expect("create job");
+    let run = || {
+        let mut c = Command::new(worker());
+        c.arg("--job")
+            .arg(job.path())
+            .arg("-q")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        c
+    };
+    let child = run().spawn().expect("spawn");
+    std::thread::sleep(Duration::from_millis(60));
+    signal(&child, libc::SIGUSR1);
+    let o = child.wait_with_output().expect("wait");
+    assert_eq!(
+        o.status.code(),
+        Some(75),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let m = job.manifest().expect("manifest");
+    assert_eq!(m.state, JobState::Checkpointed);
+    assert_eq!(m.attempts.len(), 1);
+    assert_eq!(m.attempts[0].exit_code, Some(75));
+    assert!(m.attempts[0]
+        .reason
+        .as_deref()
+        .unwrap_or("")
+        .contains("SIGUSR1"));
+    let ck = m
+        .latest_checkpoint
+        .clone()
+        .expect("latest checkpoint recorded");
+    assert!(job.checkpoints_dir().join(&ck.file).is_file());
+
+    let (st, err) = output(run());
+    assert_eq!(st.code(), Some(0), "{err}");
+    let m = job.manifest().expect("manifest");
+    assert_eq!(m.state, JobState::Done);
+    assert_eq!(m.attempts.len(), 2);
+    assert_eq!(m.attempts[1].exit_code, Some(0));
+    let p = m.progress.expect("progress");
+    assert_eq!(p.time, p.end_time);
+    let starts: Vec<_> = log_events(&job.log_path())
+        .into_iter()
+        .filter(|e| e["event"] == "start")
+        .collect();
+    assert_eq!(starts.len(), 2);
+    assert_eq!(starts[1]["attempt"], 2);
+    assert!(starts[1]["resumed_from"]
+        .as_str()
+        .unwrap_or("")
+        .ends_with(&ck.file));
+    assert_same("job", &result(job.path()), &reference("wet-1d", &[]));
+
+    // a finished job is not run again
+    let (st, err) = output(run());
+    assert_eq!(st.code(), Some(65), "{err}");
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    let want = reference("thacker-2d", &[]);
+    for threads in ["1", "2"] {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let dir = tmp.path().join("run");
+        let (st, err) = output(cmd("thacker-2d", &dir, &["--threads", threads]));
+        assert_eq!(st.code(), Some(0), "{err}");
+        assert_same(&format!("--threads {threads}"), &result(&dir), &want);
+        let start = log_events(&dir.join("log.jsonl"))
+            .into_iter()
+            .find(|e| e["event"] == "start")
+            .expect("start");
+        assert_eq!(start["threads"].as_u64(), Some(threads.parse().unwrap()));
+    }
+}

@@ -61,7 +61,8 @@ enum Command {
         /// Skip the 10⁶-particle configuration.
         #[arg(long)]
         quick: bool,
-        /// Folder for scaling.csv and scaling.md (and a scratch folder for the frame write).
+        /// Folder for scaling.csv and scaling.md (scaling-walls.* with --walls; also a scratch
+        /// folder for the frame write).
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
         /// Steps timed per configuration (10⁴ and 10⁵ particles).
@@ -71,6 +72,10 @@ enum Command {
         /// size, for a like-for-like comparison across sizes).
         #[arg(long, default_value_t = 5)]
         big_steps: u64,
+        /// Close the water in a walled channel (3000 m × 1000 m, virtual boundary particles)
+        /// instead of letting it spread over an open dry bed.
+        #[arg(long)]
+        walls: bool,
     },
 }
 
@@ -110,11 +115,13 @@ fn main() -> anyhow::Result<()> {
             out,
             steps,
             big_steps,
+            walls,
         } => scaling::run(&scaling::Options {
             quick,
             out,
             steps,
             big_steps,
+            walls,
         }),
     }
 }

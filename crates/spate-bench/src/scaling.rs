@@ -31,14 +31,41 @@ pub struct Options {
     pub steps: u64,
     /// Timed steps at 10⁶ particles.
     pub big_steps: u64,
+    /// Close the water in a walled channel (virtual boundary particles).
+    pub walls: bool,
 }
 
 /// Side of the water block (m).
 const BLOCK: f64 = 1000.0;
 
-/// The dam-break scene with the given particle spacing.
-fn scene(spacing: f64) -> anyhow::Result<Scene> {
-    let json = serde_json::json!({
+/// The closed channel `[0, 3·BLOCK] × [0, BLOCK]` around the water: four wall segments
+/// (virtual particles at half the fluid spacing, corner markers), inward normals.
+fn channel_walls(spacing: f64) -> serde_json::Value {
+    let (x1, y1) = (3.0 * BLOCK, BLOCK);
+    let seg = |a: [f64; 2], b: [f64; 2], n: [f64; 2]| {
+        serde_json::json!({
+            "type": "segment", "start": a, "end": b, "normal": n,
+            "spacing": 0.5 * spacing, "markers": [true, true]
+        })
+    };
+    serde_json::json!([
+        seg([0.0, 0.0], [x1, 0.0], [0.0, 1.0]),
+        seg([x1, 0.0], [x1, y1], [-1.0, 0.0]),
+        seg([x1, y1], [0.0, y1], [0.0, -1.0]),
+        seg([0.0, y1], [0.0, 0.0], [1.0, 0.0]),
+    ])
+}
+
+/// The dam-break scene with the given particle spacing: open (the water spreads in all
+/// directions over a dry bed) or, with `walls`, in a closed channel `3·BLOCK` long and
+/// `BLOCK` wide whose first third is full.
+fn scene(spacing: f64, walls: bool) -> anyhow::Result<Scene> {
+    let (domain_min, domain_max) = if walls {
+        ([0.0, 0.0], [3.0 * BLOCK, BLOCK])
+    } else {
+        ([-0.5 * BLOCK, -0.5 * BLOCK], [3.0 * BLOCK, 1.5 * BLOCK])
+    };
+    let mut json = serde_json::json!({
         "name": "scaling-dam-break-2d",
         "description": "2-D dam break on a flat dry bed (spate-bench scaling)",
         "dimension": 2,
@@ -51,7 +78,7 @@ fn scene(spacing: f64) -> anyhow::Result<Scene> {
             "h_coefficient": 1.2
         },
         "time": { "end": 1.0e6, "output_interval": 1.0e5 },
-        "domain": { "min": [-0.5 * BLOCK, -0.5 * BLOCK], "max": [3.0 * BLOCK, 1.5 * BLOCK] },
+        "domain": { "min": domain_min, "max": domain_max },
         "bed": { "type": "flat", "elevation": 0.0 },
         "fluid": [{
             "type": "block_2d", "origin": [0.0, 0.0], "size": [BLOCK, BLOCK], "spacing": spacing,
@@ -60,6 +87,9 @@ fn scene(spacing: f64) -> anyhow::Result<Scene> {
             "v": [0.0, 0.0, 0.0, 0.0]
         }]
     });
+    if walls {
+        json["walls"] = channel_walls(spacing);
+    }
     Ok(Scene::from_json(
         &json.to_string(),
         Path::new("<scaling scene>"),
@@ -120,9 +150,10 @@ fn measure(
     threads: usize,
     steps: u64,
     first_steps: u64,
+    walls: bool,
     scratch: &Path,
 ) -> anyhow::Result<Measured> {
-    let sc = scene(spacing)?;
+    let sc = scene(spacing, walls)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
@@ -193,15 +224,33 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     if !opts.quick {
         configs.push(("1e6", BLOCK / 1000.0, opts.big_steps));
     }
+    let stem = if opts.walls {
+        "scaling-walls"
+    } else {
+        "scaling"
+    };
+    let setting = if opts.walls {
+        "in a closed channel (walls)"
+    } else {
+        "open, no walls"
+    };
     println!(
         "scaling benchmark: 2-D dam break on a flat dry bed, {BLOCK} m square block 10 m deep, \
-         LF + MUSCL, NR every step; one untimed warm-up step, then the timed steps"
+         {setting}, LF + MUSCL, NR every step; one untimed warm-up step, then the timed steps"
     );
     let mut results: Vec<Measured> = Vec::new();
     for &(target, spacing, steps) in &configs {
         for threads in [1usize, 2] {
             eprint!("  {target} particles (spacing {spacing:.3} m), {threads} thread(s), {steps} steps ... ");
-            let m = measure(target, spacing, threads, steps, opts.big_steps, &opts.out)?;
+            let m = measure(
+                target,
+                spacing,
+                threads,
+                steps,
+                opts.big_steps,
+                opts.walls,
+                &opts.out,
+            )?;
             eprintln!("{:.2} s, {} particle-steps/s", m.time.wall, sci(m.rate()));
             results.push(m);
         }
@@ -298,7 +347,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     print!("{notes}");
 
     write_csv(
-        &opts.out.join("scaling.csv"),
+        &opts.out.join(format!("{stem}.csv")),
         &[
             "target",
             "spacing_m",
@@ -319,16 +368,16 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         &rows_csv,
     )?;
     let md = format!(
-        "Scaling: 2-D dam break, flat dry bed, LF + MUSCL, NR every step\n\n{}\nOne CSV frame:\n\n{}\n{}",
+        "Scaling: 2-D dam break, flat dry bed, {setting}, LF + MUSCL, NR every step\n\n{}\nOne CSV frame:\n\n{}\n{}",
         table.to_markdown(),
         frames.to_markdown(),
         notes
     );
-    write_text(&opts.out.join("scaling.md"), &md)?;
+    write_text(&opts.out.join(format!("{stem}.md")), &md)?;
     println!(
         "wrote {} and {}",
-        opts.out.join("scaling.csv").display(),
-        opts.out.join("scaling.md").display()
+        opts.out.join(format!("{stem}.csv")).display(),
+        opts.out.join(format!("{stem}.md")).display()
     );
     Ok(())
 }
@@ -339,7 +388,7 @@ mod tests {
 
     #[test]
     fn scaling_scene_has_about_ten_thousand_particles_at_10_m() {
-        let s = scene(10.0).unwrap();
+        let s = scene(10.0, false).unwrap();
         let Simulation::D2(run) = s.build(Path::new(".")).unwrap() else {
             panic!("2-D scene");
         };
@@ -348,5 +397,11 @@ mod tests {
         let f = frame_of(&run, s.physics.rho_w);
         assert_eq!(f.len(), run.state.fluid.len());
         assert!(f.validate().is_ok());
+        let w = scene(10.0, true).unwrap();
+        assert_eq!(w.walls.len(), 4);
+        assert!(matches!(
+            w.build(Path::new(".")).unwrap(),
+            Simulation::D2(_)
+        ));
     }
 }

@@ -35,7 +35,9 @@ pub fn create_private_dir(path: &Path) -> Result<()> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.tmp.{}.{seq}", std::process::id()));
     let res = (|| {
         let mut f = OpenOptions::new()
             .write(true)
@@ -483,6 +485,32 @@ mod tests {
         );
         assert!(matches!(s.job("99"), Err(JobsError::UnknownJob { .. })));
         assert!(matches!(s.job("../x"), Err(JobsError::UnknownJob { .. })));
+    }
+
+    #[test]
+    fn concurrent_updates_lose_nothing() {
+        let t = tempfile::tempdir().unwrap();
+        let s = Store::at(t.path().join("store"));
+        let j = s.create_job(&scene(t.path()), JobSpec::default()).unwrap();
+        let threads: Vec<_> = (0..8)
+            .map(|_| {
+                let j = j.clone();
+                std::thread::spawn(move || {
+                    for _ in 0..40 {
+                        j.update(|m| {
+                            let p = m.progress.get_or_insert(Progress::default());
+                            p.step += 1;
+                            Ok(())
+                        })
+                        .unwrap();
+                    }
+                })
+            })
+            .collect();
+        for t in threads {
+            t.join().unwrap();
+        }
+        assert_eq!(j.manifest().unwrap().progress.unwrap().step, 320);
     }
 
     #[test]

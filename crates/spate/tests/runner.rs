@@ -27,6 +27,8 @@ fn preempted_worker_is_resumed_and_bit_identical() {
                 && m.attempts.len() == n
                 && m.progress.is_some_and(|p| p.step > 5)
                 && worker_pid(m).is_some()
+                // this attempt's worker is up (its signal handlers are installed)
+                && common::start_events(&e, &id) >= n
         });
         kill(worker_pid(&m).unwrap(), libc::SIGTERM);
     }

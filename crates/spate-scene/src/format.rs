@@ -373,13 +373,54 @@ pub enum FluidRegion {
     },
 }
 
-/// Outputs of a run.
+/// Outputs of a run. Each is switched on here; the CSV frames are on unless turned off.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Output {
     /// CSV frames (`frames.csv` plus one CSV per output time).
     #[serde(default = "default_true")]
     pub csv: bool,
+    /// ParaView: one VTU per frame, a PVD time series, the bottom particles once.
+    #[serde(default)]
+    pub vtk: bool,
+    /// Surfer DSAA grids `GRD_d/u/v` at each frame (2-D only), Shepard-interpolated on a
+    /// regular grid of this cell size (the guide's `dx_grd, dy_grd`).
+    #[serde(default)]
+    pub surfer_grid: Option<GridCells>,
+    /// SWE-SPHysics `PART_nnnn` files and the `DT` file, for the existing MATLAB scripts.
+    #[serde(default)]
+    pub swe_sphysics: bool,
+    /// Gauges: time series of depth, surface elevation and velocity at points, every step
+    /// that lands on an output time and every `gauge_interval` seconds.
+    #[serde(default)]
+    pub gauges: Vec<GaugeSpec>,
+    /// Sampling interval of the gauges (s); default: the output interval.
+    #[serde(default)]
+    pub gauge_interval: Option<f64>,
+    /// PNG plots per frame (1-D profile with the exact solution where the scene has one,
+    /// 2-D depth map) and of the gauge series at the end.
+    #[serde(default)]
+    pub plots: bool,
+}
+
+/// Cell size of an output grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridCells {
+    /// Cell size in x (m).
+    pub dx: f64,
+    /// Cell size in y (m).
+    pub dy: f64,
+}
+
+/// A gauge: a named point where depth, surface and velocity are recorded.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaugeSpec {
+    /// Name (a CSV column prefix: letters, digits, `_` and `-`).
+    pub name: String,
+    /// Position, `dimension` components.
+    pub at: Vec<f64>,
 }
 
 fn default_true() -> bool {
@@ -388,6 +429,14 @@ fn default_true() -> bool {
 
 impl Default for Output {
     fn default() -> Self {
-        Output { csv: true }
+        Output {
+            csv: true,
+            vtk: false,
+            surfer_grid: None,
+            swe_sphysics: false,
+            gauges: Vec::new(),
+            gauge_interval: None,
+            plots: false,
+        }
     }
 }

@@ -354,6 +354,55 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             }
         }
     }
+    let o = &s.output;
+    if let Some(g) = &o.surfer_grid {
+        if dim != 2 {
+            c.fail(
+                "output.surfer_grid",
+                "…",
+                "Surfer grids are 2-D; remove it from a 1-D scene",
+            );
+        }
+        c.positive("output.surfer_grid.dx", g.dx);
+        c.positive("output.surfer_grid.dy", g.dy);
+        if dom_ok && g.dx > 0.0 && g.dy > 0.0 {
+            let cells = (s.domain.max[0] - s.domain.min[0]) / g.dx
+                * (s.domain.max[1] - s.domain.min[1]).max(0.0)
+                / g.dy;
+            if cells > 4e7 {
+                c.fail(
+                    "output.surfer_grid",
+                    (g.dx, g.dy),
+                    "gives more than 4·10^7 grid cells; use larger cells",
+                );
+            }
+        }
+    }
+    if let Some(gi) = o.gauge_interval {
+        c.positive("output.gauge_interval", gi);
+    }
+    let mut names = std::collections::BTreeSet::new();
+    for (k, g) in o.gauges.iter().enumerate() {
+        let f = format!("output.gauges[{k}]");
+        if g.name.is_empty()
+            || !g
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+        {
+            c.fail(
+                format!("{f}.name"),
+                &g.name,
+                "must be non-empty letters, digits, `_` or `-`",
+            );
+        }
+        if !names.insert(g.name.clone()) {
+            c.fail(format!("{f}.name"), &g.name, "must be unique");
+        }
+        if c.len(&format!("{f}.at"), &g.at, dim) && !inside(&g.at) {
+            c.fail(format!("{f}.at"), &g.at, "must lie inside the domain box");
+        }
+    }
     if let Some(fr) = &s.friction {
         c.positive("friction.min_depth", fr.min_depth);
     }

@@ -38,9 +38,21 @@ pub fn format_line(line: &str) -> String {
     if let Some(e) = map.get("event").and_then(|v| v.as_str()) {
         head.push(format!("{e:<10}"));
     }
+    if let Some(l) = map.get("level").and_then(|v| v.as_str()) {
+        if l == "warn" || l == "error" {
+            head.push(l.to_uppercase());
+        }
+    }
+    // The worker's events carry a human message: show that, the fields are in --raw.
+    if let Some(msg) = map.get("message").and_then(|v| v.as_str()) {
+        return format!("{} {msg}", head.join(" "));
+    }
     let mut rest = Vec::new();
     for (k, v) in &map {
-        if matches!(k.as_str(), "ts" | "timestamp" | "time_utc" | "event") {
+        if matches!(
+            k.as_str(),
+            "ts" | "timestamp" | "time_utc" | "event" | "level"
+        ) {
             continue;
         }
         let s = match v {

@@ -78,7 +78,7 @@ fn main() {
             );
             for i in 0..run.state.fluid.len() {
                 println!(
-                    "{} {} {} {} {} {}",
+                    "{} {} {} {} {} {} {}",
                     run.state.fluid.x[i][0],
                     run.state.fluid.x[i][1],
                     run.state.fluid.rho[i] / 1000.0,
@@ -89,7 +89,8 @@ fn main() {
                         .bed
                         .get(i)
                         .copied()
-                        .unwrap_or(run.state.flat_elevation)
+                        .unwrap_or(run.state.flat_elevation),
+                    run.state.fluid.h[i]
                 );
             }
         }

@@ -29,6 +29,7 @@ mod driver;
 pub mod events;
 mod exit;
 pub mod frames;
+pub mod outputs;
 mod spec;
 
 pub use driver::{run, SOLVER_VERSION};

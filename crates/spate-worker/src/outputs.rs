@@ -1,0 +1,562 @@
+//! The per-scene outputs besides the CSV frames: ParaView VTU/PVD, Surfer DSAA grids,
+//! SWE-SPHysics `PART_nnnn`/`DT`, gauges and PNG plots, each switched on in the scene's
+//! `output` section.
+//!
+//! [`Outputs`] is opened once per attempt. Every series resumes at the frame index stored in
+//! the checkpoint (`state.next_output`), so a run stopped and resumed ends with the same
+//! files, rows and frame numbers as a run never stopped. The CSV frames stay with the
+//! driver's [`spate_output::FrameWriter`].
+//!
+//! ## Files (under the run's `output/` folder)
+//!
+//! | option | files |
+//! |---|---|
+//! | `vtk` | `fluid_000012.vtu` per frame, `fluid.pvd`, `bottom.vtu` (bed scenes) |
+//! | `surfer_grid` | `GRD_d0013`, `GRD_u0013`, `GRD_v0013` (frame 12; numbered from 1 like the PART files) |
+//! | `swe_sphysics` | `PART_0013` (frame 12), `DT` (one `t Δt` line per PART file, Δt = the step that led to the frame, 0 for frame 0) |
+//! | `gauges` | `gauges.csv`, `gauges_positions.csv` |
+//! | `plots` | `plots/profile_000012.png` (1-D) or `plots/depth_000012.png` (2-D), `plots/gauges.png` at the end |
+//!
+//! ## Gauge sampling
+//!
+//! A gauge row is written at every frame (output time) and after every step whose time
+//! reaches or passes the next multiple `k·gauge_interval` (the row carries the step's
+//! time, which may lie a fraction of a step past `k·gauge_interval`; no interpolation in
+//! time). After a row, the next gauge time is the first multiple of the interval beyond
+//! the row's time, so a long step that passes several multiples gives one row. The rows
+//! depend only on the sequence of step times, so they are the same after a resume: the
+//! file is cut back to the rows at or before the checkpoint's time and the next gauge time
+//! is derived from that time.
+//!
+//! Values at a gauge are Shepard sums over the fluid particles that reach it (each with its
+//! own smoothing length, support 2h): `f = Σ V_j f_j W(r_j, h_j) / Σ V_j W(r_j, h_j)` with
+//! `V = m/ρ` for depth, surface b + d, u and v. A gauge that no particle reaches is dry:
+//! depth 0, velocity 0, surface = the bed elevation there.
+
+use std::path::{Path, PathBuf};
+
+use spate_output::plot::{
+    plot_depth_map, plot_gauges, plot_profile_1d, GaugePanel, GaugePlotOptions, MapOptions,
+    ProfileOptions,
+};
+use spate_output::{
+    read_gauges, shepard_grid, write_grd_set, Frame, Gauge, GaugeResume, GaugeSample, GaugeWriter,
+    GridSpec, OutputError, PartOptions, PartWriter, ShepardInput, VtuOptions, VtuSeries,
+};
+use spate_scene::{Bed, FluidRegion, Scene};
+use spate_sph::kernel::w;
+use spate_sph::{State, Vector};
+use tracing::warn;
+
+/// Result alias of this module (errors name the file concerned).
+pub type Result<T> = std::result::Result<T, OutputError>;
+
+/// Name of the ParaView series: `fluid_NNNNNN.vtu` and `fluid.pvd`.
+pub const VTU_SERIES: &str = "fluid";
+/// The gauge file in the output folder.
+pub const GAUGE_FILE: &str = "gauges.csv";
+/// The folder of the PNG plots inside the output folder.
+pub const PLOT_DIR: &str = "plots";
+/// Shepard weight sum at or below which a grid node is dry (−9999), as in the reference.
+pub const GRID_MIN_WEIGHT: f64 = 0.5;
+
+/// The gauges of a run and where their sampling stands.
+#[derive(Debug)]
+struct Gauges {
+    writer: GaugeWriter,
+    points: Vec<[f64; 2]>,
+    /// Bed elevation at each gauge (the surface of a dry gauge).
+    bed: Vec<f64>,
+    interval: f64,
+    rho_w: f64,
+    /// Index `k` of the next gauge time `k·interval`.
+    next_k: u64,
+    /// Time of the last row written by this attempt.
+    last: Option<f64>,
+}
+
+/// The 1-D dam-break exact solution drawn over the profile plots.
+#[derive(Debug, Clone)]
+struct Overlay {
+    exact: spate_exact::DamBreak,
+    x_min: f64,
+    x_max: f64,
+    label: String,
+}
+
+/// The outputs of one attempt, opened from the scene's `output` section.
+#[derive(Debug)]
+pub struct Outputs {
+    dir: PathBuf,
+    dim: usize,
+    title: String,
+    vtu: Option<VtuSeries>,
+    grid: Option<GridSpec>,
+    part: Option<PartWriter>,
+    gauges: Option<Gauges>,
+    plots: bool,
+    overlay: Option<Overlay>,
+    /// Frames written so far (the next frame's index).
+    next_frame: u64,
+}
+
+/// The smallest `k ≥ 1` with `k·interval > t`.
+fn next_gauge_k(t: f64, interval: f64) -> u64 {
+    let mut k = ((t / interval).floor().max(0.0) as u64).saturating_add(1);
+    while (k as f64) * interval <= t {
+        k += 1;
+    }
+    while k > 1 && ((k - 1) as f64) * interval > t {
+        k -= 1;
+    }
+    k
+}
+
+fn point<const D: usize>(p: &Vector<D>) -> [f64; 2] {
+    [p[0], if D > 1 { p[1] } else { 0.0 }]
+}
+
+fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> OutputError {
+    let path = path.to_path_buf();
+    move |source| OutputError::Io {
+        action,
+        path,
+        source,
+    }
+}
+
+impl Outputs {
+    /// Opens the outputs the scene switches on in `dir` (the run's `output/` folder) so that
+    /// the next frame gets index `next_frame` (0 for a new run; `state.next_output` of the
+    /// checkpoint on resume). `state` is the state the attempt starts from (the bed at the
+    /// gauges and the bottom particles are taken from it). Files a crashed attempt wrote past
+    /// the checkpoint are dropped.
+    pub fn open<const D: usize>(
+        scene: &Scene,
+        dir: impl AsRef<Path>,
+        next_frame: u64,
+        state: &State<D>,
+    ) -> Result<Outputs> {
+        let dir = dir.as_ref().to_path_buf();
+        let o = &scene.output;
+        let rho_w = scene.physics.rho_w;
+        std::fs::create_dir_all(&dir).map_err(io("cannot create directory", &dir))?;
+        let vtu = if o.vtk {
+            let s = VtuSeries::open(&dir, VTU_SERIES, next_frame, VtuOptions::default())?;
+            if let Some(b) = &state.bottom {
+                if next_frame == 0 || !dir.join("bottom.vtu").exists() {
+                    let mut f = Frame::new(D, 0.0);
+                    let names = ["x", "y"];
+                    for (c, name) in names.iter().enumerate().take(D) {
+                        f.push(*name, b.x.iter().map(|p| p[c]).collect());
+                    }
+                    f.push("elevation", b.elevation.clone());
+                    f.push("h", b.h.clone());
+                    f.push("area", b.area.clone());
+                    f.push("manning", b.manning.clone());
+                    s.write_static("bottom.vtu", &f)?;
+                }
+            }
+            Some(s)
+        } else {
+            None
+        };
+        let grid = match (&o.surfer_grid, D) {
+            (Some(c), 2) => {
+                let (lo, hi) = (&scene.domain.min, &scene.domain.max);
+                let spec =
+                    GridSpec::cell_centres(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], c.dx, c.dy)?;
+                // Grids a crashed attempt wrote past the checkpoint.
+                let mut k = next_frame + 1;
+                while dir
+                    .join(spate_output::sphysics::grd_file_name('d', k))
+                    .exists()
+                {
+                    for kind in ['d', 'u', 'v'] {
+                        let p = dir.join(spate_output::sphysics::grd_file_name(kind, k));
+                        if p.exists() {
+                            std::fs::remove_file(&p).map_err(io("cannot remove", &p))?;
+                        }
+                    }
+                    k += 1;
+                }
+                Some(spec)
+            }
+            _ => None,
+        };
+        let part = if o.swe_sphysics {
+            Some(PartWriter::open(&dir, next_frame, PartOptions { rho_w })?)
+        } else {
+            None
+        };
+        let gauges = if o.gauges.is_empty() {
+            None
+        } else {
+            let list: Vec<Gauge> = o
+                .gauges
+                .iter()
+                .map(|g| Gauge {
+                    name: g.name.clone(),
+                    x: g.at.first().copied().unwrap_or(0.0),
+                    y: g.at.get(1).copied().unwrap_or(0.0),
+                })
+                .collect();
+            let resume = if next_frame == 0 {
+                GaugeResume::Fresh
+            } else {
+                GaugeResume::UpToTime(state.time)
+            };
+            let writer = GaugeWriter::open(dir.join(GAUGE_FILE), &list, resume)?;
+            let bed = match &state.bottom {
+                Some(b) => {
+                    let pts: Vec<Vector<D>> = o
+                        .gauges
+                        .iter()
+                        .map(|g| Vector::<D>::from_fn(|c, _| g.at.get(c).copied().unwrap_or(0.0)))
+                        .collect();
+                    spate_sph::bed_elevation_at(b, &pts)
+                        .into_iter()
+                        .map(|e| e.unwrap_or(state.flat_elevation))
+                        .collect()
+                }
+                None => vec![state.flat_elevation; list.len()],
+            };
+            let interval = o.gauge_interval.unwrap_or(scene.time.output_interval);
+            Some(Gauges {
+                writer,
+                points: list.iter().map(|g| [g.x, g.y]).collect(),
+                bed,
+                interval,
+                rho_w,
+                next_k: next_gauge_k(state.time, interval),
+                last: None,
+            })
+        };
+        let plots = o.plots;
+        if plots {
+            let p = dir.join(PLOT_DIR);
+            std::fs::create_dir_all(&p).map_err(io("cannot create directory", &p))?;
+        }
+        let overlay = if plots && D == 1 {
+            dam_break_overlay(scene)
+        } else {
+            None
+        };
+        Ok(Outputs {
+            dir,
+            dim: D,
+            title: scene.name.clone(),
+            vtu,
+            grid,
+            part,
+            gauges,
+            plots,
+            overlay,
+            next_frame,
+        })
+    }
+
+    /// Writes frame number `next_frame` (the frame of `state`, from
+    /// [`crate::frames::frame_of`]) to every output switched on, and a gauge row at its time.
+    /// `dt` is the time step written to `DT` next to the PART file.
+    pub fn write_frame<const D: usize>(
+        &mut self,
+        frame: &Frame,
+        state: &State<D>,
+        dt: f64,
+    ) -> Result<()> {
+        let k = self.next_frame;
+        if let Some(v) = self.vtu.as_mut() {
+            v.write(frame)?;
+        }
+        if let Some(spec) = &self.grid {
+            let x = frame.require("x")?;
+            let y = frame.require("y")?;
+            let h = frame.require("h")?;
+            let d = frame.require("depth")?;
+            let u = frame.require("u")?;
+            let vv = frame.require("v")?;
+            let volume: Vec<f64> = state
+                .fluid
+                .mass
+                .iter()
+                .zip(&state.fluid.rho)
+                .map(|(m, r)| if *r > 0.0 { m / r } else { 0.0 })
+                .collect();
+            let input = ShepardInput {
+                x,
+                y,
+                h,
+                volume: &volume,
+            };
+            let g = shepard_grid(
+                spec,
+                &input,
+                &[d, u, vv],
+                |r, h| w::<2>(r, h),
+                2.0,
+                GRID_MIN_WEIGHT,
+            )?;
+            write_grd_set(&self.dir, k + 1, &g[0], &g[1], &g[2])?;
+        }
+        if let Some(p) = self.part.as_mut() {
+            p.write(frame, dt)?;
+        }
+        self.sample(state)?;
+        if self.plots {
+            let (path, drawn) = if self.dim == 1 {
+                let path = self.dir.join(PLOT_DIR).join(format!("profile_{k:06}.png"));
+                let mut opts = ProfileOptions {
+                    title: self.title.clone(),
+                    ..ProfileOptions::default()
+                };
+                if let Some(o) = &self.overlay {
+                    let n = 800;
+                    let xs = (0..=n).map(|i| o.x_min + (o.x_max - o.x_min) * i as f64 / n as f64);
+                    let st: Vec<(f64, (f64, f64))> =
+                        xs.map(|x| (x, o.exact.state(x, frame.time))).collect();
+                    opts.exact_surface = Some(st.iter().map(|(x, s)| (*x, s.0)).collect());
+                    opts.exact_velocity = Some(st.iter().map(|(x, s)| (*x, s.1)).collect());
+                    opts.exact_label = Some(o.label.clone());
+                }
+                let r = plot_profile_1d(&path, frame, &opts);
+                (path, r)
+            } else {
+                let path = self.dir.join(PLOT_DIR).join(format!("depth_{k:06}.png"));
+                let opts = MapOptions {
+                    title: self.title.clone(),
+                    ..MapOptions::default()
+                };
+                let r = plot_depth_map(&path, frame, &opts);
+                (path, r)
+            };
+            plot_result(&path, drawn)?;
+        }
+        self.next_frame += 1;
+        Ok(())
+    }
+
+    /// Call after every step: writes a gauge row when the step's time reached the next
+    /// gauge time (see the module docs). Does nothing without gauges.
+    pub fn after_step<const D: usize>(&mut self, state: &State<D>) -> Result<()> {
+        match &self.gauges {
+            Some(g) if state.time >= g.next_k as f64 * g.interval => self.sample(state),
+            _ => Ok(()),
+        }
+    }
+
+    /// Writes a gauge row at `state.time` unless this attempt already wrote one then.
+    fn sample<const D: usize>(&mut self, state: &State<D>) -> Result<()> {
+        let Some(g) = self.gauges.as_mut() else {
+            return Ok(());
+        };
+        if g.last.is_some_and(|l| l >= state.time) {
+            return Ok(());
+        }
+        let samples = sample_gauges(state, g.rho_w, &g.points, &g.bed);
+        g.writer.write(state.time, &samples)?;
+        // Each row is made durable at once: a checkpoint may be saved by another thread (the
+        // fast stop answers a signal from the state before the step in progress and ends the
+        // process), and a row still buffered then would be missing after the resume.
+        g.writer.sync()?;
+        g.last = Some(state.time);
+        g.next_k = next_gauge_k(state.time, g.interval);
+        Ok(())
+    }
+
+    /// Flushes and fsyncs the gauge file. Call before every checkpoint is saved, so that the
+    /// rows up to the checkpoint's time are on disk (each row is also synced as it is
+    /// written, so this is cheap).
+    pub fn sync(&mut self) -> Result<()> {
+        match self.gauges.as_mut() {
+            Some(g) => g.writer.sync(),
+            None => Ok(()),
+        }
+    }
+
+    /// Ends the run's outputs: syncs the gauges and, with plots on, draws
+    /// `plots/gauges.png` (surface elevation at every gauge over the whole run).
+    pub fn finish(mut self) -> Result<()> {
+        self.sync()?;
+        if !self.plots || self.gauges.is_none() {
+            return Ok(());
+        }
+        let data = read_gauges(self.dir.join(GAUGE_FILE))?;
+        let panels: Vec<GaugePanel> = data
+            .names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| GaugePanel {
+                name: name.clone(),
+                simulated: data.series(i, |s| s.surface),
+                measured: None,
+            })
+            .collect();
+        let path = self.dir.join(PLOT_DIR).join("gauges.png");
+        let opts = GaugePlotOptions {
+            title: format!("{} — gauges", self.title),
+            y_label: "surface elevation b + d (m)".into(),
+            ..GaugePlotOptions::default()
+        };
+        let r = plot_gauges(&path, &panels, &opts);
+        plot_result(&path, r)
+    }
+}
+
+/// A plot that cannot be drawn (no font, backend error) is reported and skipped: plots are
+/// for people and must not stop a simulation. I/O errors still end the run.
+fn plot_result(path: &Path, r: Result<()>) -> Result<()> {
+    match r {
+        Err(OutputError::Plot { .. }) | Err(OutputError::Invalid(_)) => {
+            if let Err(e) = r {
+                warn!("plot {} skipped: {e}", path.display());
+            }
+            Ok(())
+        }
+        other => other,
+    }
+}
+
+/// Shepard samples of depth, surface, u and v at `points` (see the module docs); `bed` is
+/// the bed elevation at each point, the surface of a dry gauge.
+fn sample_gauges<const D: usize>(
+    state: &State<D>,
+    rho_w: f64,
+    points: &[[f64; 2]],
+    bed: &[f64],
+) -> Vec<GaugeSample> {
+    let f = &state.fluid;
+    let n = f.len();
+    let with_bed = state.bottom.is_some() && f.bed.len() == n;
+    points
+        .iter()
+        .zip(bed)
+        .map(|(p, &b)| {
+            let (mut s0, mut sd, mut sb, mut su, mut sv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let q = point(&f.x[i]);
+                let r = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+                let h = f.h[i];
+                if !(r < 2.0 * h && f.rho[i] > 0.0) {
+                    continue;
+                }
+                let vw = f.mass[i] / f.rho[i] * w::<D>(r, h);
+                let bi = if with_bed {
+                    f.bed[i]
+                } else {
+                    state.flat_elevation
+                };
+                s0 += vw;
+                sd += vw * f.rho[i] / rho_w;
+                sb += vw * bi;
+                su += vw * f.v[i][0];
+                if D > 1 {
+                    sv += vw * f.v[i][1];
+                }
+            }
+            if s0 > 0.0 {
+                let depth = sd / s0;
+                GaugeSample {
+                    depth,
+                    surface: depth + sb / s0,
+                    u: su / s0,
+                    v: sv / s0,
+                }
+            } else {
+                GaugeSample {
+                    depth: 0.0,
+                    surface: b,
+                    u: 0.0,
+                    v: 0.0,
+                }
+            }
+        })
+        .collect()
+}
+
+/// The exact solution drawn over a 1-D scene's profile plots, if the scene is a dam break
+/// like the shipped `dam-break-1d-*.json`: a flat bed (`flat`, or a `plane_slope` whose
+/// slope is 0 or starts beyond the domain), no walls, and either exactly two `block_1d`
+/// regions that touch (the dam at their common end), each with a constant surface above
+/// the bed and zero velocity, the upstream one (smaller x) deeper — Stoker's solution for
+/// the two depths — or one such block with dry bed downstream of it — Ritter's solution.
+/// Any other scene gets no overlay.
+fn dam_break_overlay(scene: &Scene) -> Option<Overlay> {
+    if scene.dimension != 1 || !scene.walls.is_empty() {
+        return None;
+    }
+    let (x_min, x_max) = (*scene.domain.min.first()?, *scene.domain.max.first()?);
+    let bed = match &scene.bed {
+        Bed::Flat { elevation, .. } => *elevation,
+        Bed::PlaneSlope {
+            elevation,
+            slope_degrees,
+            flat_until,
+            ..
+        } if *slope_degrees == 0.0 || *flat_until >= x_max => *elevation,
+        _ => return None,
+    };
+    let mut blocks = Vec::new();
+    for r in &scene.fluid {
+        match r {
+            FluidRegion::Block1d {
+                from,
+                to,
+                surface,
+                velocity,
+                ..
+            } if surface[0] == surface[1] && velocity == &[0.0, 0.0] => {
+                blocks.push((from.min(*to), from.max(*to), surface[0] - bed));
+            }
+            _ => return None,
+        }
+    }
+    blocks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let g = scene.physics.g;
+    let (exact, label) = match blocks.as_slice() {
+        [(_, x0, hl)] if *hl > 0.0 => {
+            (spate_exact::DamBreak::new(g, *hl, 0.0, *x0).ok()?, "Ritter")
+        }
+        [(_, x0, hl), (from, _, hr)]
+            if (*x0 - *from).abs() <= 1e-9 * x0.abs().max(1.0) && *hl > *hr && *hr > 0.0 =>
+        {
+            (spate_exact::DamBreak::new(g, *hl, *hr, *x0).ok()?, "Stoker")
+        }
+        _ => return None,
+    };
+    Some(Overlay {
+        exact,
+        x_min,
+        x_max,
+        label: format!("exact ({label})"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauge_times_follow_the_step_times_only() {
+        assert_eq!(next_gauge_k(0.0, 0.1), 1);
+        assert_eq!(next_gauge_k(0.1, 0.1), 2);
+        assert_eq!(next_gauge_k(0.3, 0.1), 3); // 3·0.1 = 0.30000000000000004 > 0.3
+        assert_eq!(next_gauge_k(0.35, 0.1), 4);
+        for t in [0.0, 0.05, 0.2, 0.7, 1.0, 3.3] {
+            let k = next_gauge_k(t, 0.1);
+            assert!(k as f64 * 0.1 > t && ((k - 1) as f64 * 0.1 <= t || k == 1));
+        }
+    }
+
+    #[test]
+    fn shipped_dam_breaks_get_an_overlay_and_others_do_not() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs");
+        let load = |n: &str| Scene::from_path(&root.join(n)).expect("scene");
+        let wet = dam_break_overlay(&load("dam-break-1d-wet.json")).expect("wet overlay");
+        assert_eq!(wet.label, "exact (Stoker)");
+        let dry = dam_break_overlay(&load("dam-break-1d-dry.json")).expect("dry overlay");
+        assert_eq!(dry.label, "exact (Ritter)");
+        assert!(dam_break_overlay(&load("lake-at-rest-1d.json")).is_none());
+        assert!(dam_break_overlay(&load("thacker-2d.json")).is_none());
+    }
+}

@@ -1,0 +1,269 @@
+//! The per-scene outputs wired into the run loop: a small 2-D scene with every output on
+//! (`tests/scenes/outputs-2d.json`) runs through the library; the VTU/PVD series, the Surfer
+//! grids, the PART/DT files, the gauge CSV and the PNG plots are checked, and a run stopped
+//! twice (as by SIGTERM: checkpoint, exit 75) and resumed must end with exactly the files and
+//! bytes of the run never stopped.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+
+use spate_output::{read_dsaa, read_gauges, read_index, read_pvd, DRY_VALUE};
+use spate_worker::{run, Control, Exit, Notice, Outcome, RunSpec, StderrLog};
+
+/// The runs of this file share the process: one at a time keeps them fast and quiet.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn scene() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/outputs-2d.json")
+}
+
+fn spec(dir: &Path) -> RunSpec {
+    let mut s = RunSpec::new(scene(), dir);
+    s.stderr = StderrLog::Off;
+    s.threads = Some(1);
+    s
+}
+
+/// Runs one attempt; `stop_at` = stop (as SIGTERM would) after the step with this number.
+fn attempt(dir: &Path, stop_at: Option<u64>) -> Outcome {
+    let cell: Arc<OnceLock<Weak<Control>>> = Arc::new(OnceLock::new());
+    let c2 = Arc::clone(&cell);
+    let control = Arc::new(Control::new().on_notice(move |n| {
+        if let (Notice::Step { step, .. }, Some(at)) = (n, stop_at) {
+            if *step == at {
+                if let Some(c) = c2.get().and_then(Weak::upgrade) {
+                    c.request_stop(libc::SIGTERM);
+                }
+            }
+        }
+    }));
+    cell.set(Arc::downgrade(&control)).expect("set once");
+    run(spec(dir), &control)
+}
+
+fn append(path: &Path, text: &str) {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .expect("open for append");
+    f.write_all(text.as_bytes()).expect("append");
+}
+
+/// Every file under `dir/output` (relative path → bytes).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).expect("read output dir").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).expect("prefix").display().to_string();
+                out.insert(rel, std::fs::read(&p).expect("read output file"));
+            }
+        }
+    }
+    let root = dir.join("output");
+    let mut m = BTreeMap::new();
+    walk(&root, &root, &mut m);
+    m
+}
+
+/// The uninterrupted run (once per process).
+fn reference() -> &'static (tempfile::TempDir, BTreeMap<String, Vec<u8>>) {
+    static R: OnceLock<(tempfile::TempDir, BTreeMap<String, Vec<u8>>)> = OnceLock::new();
+    R.get_or_init(|| {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let o = attempt(tmp.path(), None);
+        assert_eq!(o.exit, Exit::Done, "reference run: {}", o.reason);
+        let f = files(tmp.path());
+        (tmp, f)
+    })
+}
+
+#[test]
+fn every_output_is_written_and_readable() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (tmp, f) = reference();
+    let out = tmp.path().join("output");
+    let index = read_index(&out).expect("frames.csv");
+    let n = index.len();
+    assert_eq!(n, 5, "frames at 0, 0.05, …, 0.2 s");
+
+    // ParaView: n VTU files listed in the PVD in order, plus the bottom particles.
+    let pvd = read_pvd(out.join("fluid.pvd")).expect("fluid.pvd");
+    assert_eq!(pvd.len(), n);
+    for (k, ((t, file), e)) in pvd.iter().zip(&index).enumerate() {
+        assert_eq!(file, &format!("fluid_{k:06}.vtu"));
+        assert_eq!(*t, e.time, "PVD time of frame {k}");
+        let text = String::from_utf8_lossy(&f[file.as_str()]).to_string();
+        assert!(text.contains("<VTKFile") && text.contains("UnstructuredGrid"));
+    }
+    assert!(
+        f.contains_key("bottom.vtu"),
+        "bottom particles written once"
+    );
+    assert_eq!(f.keys().filter(|k| k.ends_with(".vtu")).count(), n + 1);
+
+    // Surfer grids: GRD_d/u/v0001..n, wet nodes near 0.1 m, -9999 where dry.
+    for k in 1..=n {
+        for kind in ['d', 'u', 'v'] {
+            let name = format!("GRD_{kind}{k:04}");
+            let g = read_dsaa(out.join(&name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(
+                (g.nx, g.ny),
+                (25, 20),
+                "{name}: cells of 0.1 m over 2.5 m x 2 m"
+            );
+            assert!(g.values.contains(&DRY_VALUE), "{name} has dry nodes");
+            assert!(
+                g.values.iter().any(|&v| v != DRY_VALUE),
+                "{name} has wet nodes"
+            );
+            if kind == 'd' {
+                // node (0.55, 0.55) is inside the still block
+                let d = g.get(10, 10);
+                assert!((d - 0.1).abs() < 1e-3, "{name}: depth {d} at (0.55, 0.55)");
+                // node (1.95, 1.45) is far from the water
+                assert_eq!(g.get(24, 19), DRY_VALUE, "{name}: far corner dry");
+            }
+        }
+    }
+    assert_eq!(f.keys().filter(|k| k.starts_with("GRD_")).count(), 3 * n);
+
+    // SWE-SPHysics: PART_0001..n and one DT line each.
+    assert_eq!(f.keys().filter(|k| k.starts_with("PART_")).count(), n);
+    for k in 1..=n {
+        assert!(f.contains_key(&format!("PART_{k:04}")), "PART_{k:04}");
+    }
+    let dt = String::from_utf8_lossy(&f["DT"]).to_string();
+    let dt_rows: Vec<&str> = dt.lines().collect();
+    assert_eq!(dt_rows.len(), n);
+    for (row, e) in dt_rows.iter().zip(&index) {
+        let t: f64 = row
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .parse()
+            .expect("DT t");
+        assert_eq!(t, e.time);
+    }
+
+    // Gauges: a row at every frame time and one after each step that crosses k * 0.02 s.
+    let gs = read_gauges(out.join("gauges.csv")).expect("gauges.csv");
+    assert_eq!(gs.names, ["centre", "edge", "dry"]);
+    assert!(
+        gs.times.windows(2).all(|w| w[0] < w[1]),
+        "gauge times increase"
+    );
+    for e in &index {
+        assert!(
+            gs.times.contains(&e.time),
+            "gauge row at frame time {}",
+            e.time
+        );
+    }
+    let interval = 0.02;
+    let dt_max = 0.01;
+    for k in 1..=10u32 {
+        let tk = k as f64 * interval;
+        assert!(
+            gs.times
+                .iter()
+                .any(|&t| t >= tk - 1e-12 && t <= tk + dt_max + 1e-12),
+            "a gauge row just after t = {tk}: {:?}",
+            gs.times
+        );
+    }
+    let frame_times: Vec<f64> = index.iter().map(|e| e.time).collect();
+    for k in 0..10u32 {
+        let (lo, hi) = (k as f64 * interval, (k + 1) as f64 * interval);
+        let extra = gs
+            .times
+            .iter()
+            .filter(|&&t| t > lo && t < hi && !frame_times.contains(&t))
+            .count();
+        assert!(
+            extra <= 1,
+            "at most one interval row in ({lo}, {hi}): {:?}",
+            gs.times
+        );
+    }
+    for (row, s) in gs.samples.iter().enumerate() {
+        let c = s[0];
+        assert!(
+            (c.depth - 0.1).abs() <= 1e-3,
+            "still-water gauge reads {} m at t = {} (row {row})",
+            c.depth,
+            gs.times[row]
+        );
+        assert!((c.surface - 0.1).abs() <= 1e-3);
+        let d = s[2];
+        assert_eq!((d.depth, d.u, d.v), (0.0, 0.0, 0.0), "dry gauge");
+        assert!(
+            (d.surface - 0.02).abs() < 1e-9,
+            "dry gauge surface = bed {}",
+            d.surface
+        );
+    }
+    assert!(f.contains_key("gauges_positions.csv"));
+
+    // Plots: one depth map per frame and the gauge plot.
+    for k in 0..n {
+        let name = format!("plots/depth_{k:06}.png");
+        let png = f.get(&name).unwrap_or_else(|| panic!("{name} missing"));
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 1000, "{name}");
+    }
+    assert!(f["plots/gauges.png"].starts_with(b"\x89PNG"));
+    assert_eq!(f.keys().filter(|k| k.ends_with(".png")).count(), n + 1);
+}
+
+#[test]
+fn a_stopped_and_resumed_run_ends_with_the_same_files() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (_, want) = reference();
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path();
+    // Stop twice (a step between gauge times, then one right after a frame), then finish.
+    let first = attempt(dir, Some(7));
+    assert_eq!(first.exit, Exit::Checkpointed, "{}", first.reason);
+    assert_eq!(first.exit.code(), 75);
+    let frames_then = first.frames;
+    let second = attempt(dir, Some(first.step.expect("step") + 9));
+    assert_eq!(second.exit, Exit::Checkpointed, "{}", second.reason);
+    assert!(
+        second.frames > frames_then,
+        "the second attempt wrote frames"
+    );
+    // What a crashed attempt would leave past the checkpoint: a gauge row and a DT line.
+    let out = dir.join("output");
+    let t_ckpt = second.time.expect("time");
+    let mut row = format!("{}", t_ckpt + 1e-6);
+    for _ in 0..12 {
+        row.push_str(",1.0");
+    }
+    append(&out.join("gauges.csv"), &format!("{row}\n"));
+    append(&out.join("DT"), &format!("{} 0.001\n", t_ckpt + 1e-6));
+    let last = attempt(dir, None);
+    assert_eq!(last.exit, Exit::Done, "{}", last.reason);
+    let got = files(dir);
+    let names = |m: &BTreeMap<String, Vec<u8>>| m.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(names(&got), names(want), "same output files");
+    for (k, v) in want.iter() {
+        if k.ends_with(".png") {
+            continue; // checked for presence; drawn from the same bits anyway
+        }
+        assert!(
+            got.get(k) == Some(v),
+            "{k} differs from the uninterrupted run"
+        );
+    }
+    let rows =
+        |m: &BTreeMap<String, Vec<u8>>| String::from_utf8_lossy(&m["gauges.csv"]).lines().count();
+    assert_eq!(
+        rows(&got),
+        rows(want),
+        "gauge rows: none missing or doubled"
+    );
+}

@@ -2,6 +2,8 @@
 //! progress events and the exit code.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use spate_checkpoint::{CheckpointError, CheckpointMeta, CheckpointStore, Expect};
@@ -113,7 +115,7 @@ pub fn run(spec: RunSpec, control: &Control) -> Outcome {
                     None => count_starts(&spec.log_path()) + 1,
                 };
                 with_pool(spec.threads, || {
-                    drive(&spec, control, attempt_no, &mut reached)
+                    drive(&spec, control, attempt_no, attempt, &mut reached)
                 })
                 .and_then(|r| r)
                 .map(|ok| (ok, attempt))
@@ -251,6 +253,7 @@ fn drive(
     spec: &RunSpec,
     control: &Control,
     attempt: u64,
+    attempt_index: Option<usize>,
     reached: &mut Reached,
 ) -> Result<(Exit, String), Fail> {
     let scene =
@@ -266,10 +269,10 @@ fn drive(
         .map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
     match sim {
         Simulation::D1(run) => {
-            Driver::<1>::new(spec, control, &scene, hash, attempt)?.go(run, reached)
+            Driver::<1>::new(spec, control, &scene, hash, attempt, attempt_index)?.go(run, reached)
         }
         Simulation::D2(run) => {
-            Driver::<2>::new(spec, control, &scene, hash, attempt)?.go(run, reached)
+            Driver::<2>::new(spec, control, &scene, hash, attempt, attempt_index)?.go(run, reached)
         }
     }
 }
@@ -291,6 +294,22 @@ struct Driver<'a, const D: usize> {
     last_ckpt_step: Option<u64>,
     last_ckpt_at: Instant,
     next_sim_ckpt: u64,
+    attempt_index: Option<usize>,
+    fast: Option<Arc<FastStop<D>>>,
+}
+
+/// Shared between the run loop and the fast-stop watcher thread.
+struct FastStop<const D: usize> {
+    /// The state before the step in progress (a consistent, resumable state).
+    snapshot: Mutex<Option<State<D>>>,
+    /// Held by whoever writes frames or checkpoints.
+    io: Mutex<()>,
+    /// Whether the run loop is inside `Solver::step`.
+    in_step: AtomicBool,
+    /// Set by whoever answers the stop (the loop or the watcher), once.
+    claimed: AtomicBool,
+    /// The run loop has returned: the watcher ends.
+    done: AtomicBool,
 }
 
 impl<'a, const D: usize> Driver<'a, D> {
@@ -300,6 +319,7 @@ impl<'a, const D: usize> Driver<'a, D> {
         scene: &'a Scene,
         hash: [u8; 32],
         attempt: u64,
+        attempt_index: Option<usize>,
     ) -> Result<Self, Fail> {
         Ok(Driver {
             spec,
@@ -314,6 +334,8 @@ impl<'a, const D: usize> Driver<'a, D> {
             last_ckpt_step: None,
             last_ckpt_at: Instant::now(),
             next_sim_ckpt: 0,
+            attempt_index,
+            fast: None,
         })
     }
 
@@ -476,12 +498,159 @@ impl<'a, const D: usize> Driver<'a, D> {
             ));
         }
 
+        if let Some(threshold) = self.spec.fast_stop_above {
+            self.start_watcher(&tag, threshold);
+        }
+        let result = self.steps(&tag, &mut solver, &mut state, end_time, rho_w, reached);
+        if let Some(f) = &self.fast {
+            f.done.store(true, Ordering::SeqCst);
+        }
+        result
+    }
+
+    /// Starts the fast-stop watcher thread (see [`RunSpec::fast_stop_above`]): when a stop
+    /// signal arrives while the loop is inside a step that started from a kept snapshot, it
+    /// checkpoints the snapshot (the state before that step) and ends the process with 75.
+    fn start_watcher(&mut self, tag: &str, _threshold: Duration) {
+        let fast = Arc::new(FastStop {
+            snapshot: Mutex::new(None),
+            io: Mutex::new(()),
+            in_step: AtomicBool::new(false),
+            claimed: AtomicBool::new(false),
+            done: AtomicBool::new(false),
+        });
+        self.fast = Some(Arc::clone(&fast));
+        let flag = self.control.stop_flag();
+        let store = self.store.clone();
+        let meta0 = CheckpointMeta {
+            solver_version: SOLVER_VERSION.into(),
+            scene_hash: self.hash,
+            model_tag: tag.to_string(),
+            step: 0,
+            time: 0.0,
+        };
+        let job = self.spec.job.clone();
+        let attempt_index = self.attempt_index;
+        let started = self.spec.started;
+        let dispatch = tracing::dispatcher::get_default(|d| d.clone());
+        let spawned = std::thread::Builder::new()
+            .name("spate-fast-stop".into())
+            .spawn(move || {
+                tracing::dispatcher::with_default(&dispatch, || loop {
+                    std::thread::sleep(Duration::from_millis(5));
+                    if fast.done.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    let sig = flag.load(Ordering::SeqCst);
+                    if sig == 0 || !fast.in_step.load(Ordering::SeqCst) {
+                        continue;
+                    }
+                    if fast.claimed.swap(true, Ordering::SeqCst) {
+                        return; // the run loop answers this stop itself
+                    }
+                    // From here on the run loop can neither write nor stop by itself.
+                    let io = fast.io.lock().unwrap_or_else(|p| p.into_inner());
+                    let snap = fast
+                        .snapshot
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .take();
+                    let Some(state) = snap else {
+                        fast.claimed.store(false, Ordering::SeqCst);
+                        drop(io);
+                        continue;
+                    };
+                    let why = format!(
+                        "{} received during step {} (answered from the state before it)",
+                        signal_name(sig as i32),
+                        state.step + 1
+                    );
+                    let meta = CheckpointMeta {
+                        step: state.step,
+                        time: state.time,
+                        ..meta0.clone()
+                    };
+                    let t = Instant::now();
+                    let (code, reason) = match store.save(&meta, &state) {
+                        Ok(saved) => {
+                            let seconds = t.elapsed().as_secs_f64();
+                            info!(target: EV, event = "checkpoint", file = %saved.path.display(), bytes = saved.bytes,
+                                seconds, step = state.step, time = state.time, reason = "signal",
+                                mb_per_s = saved.bytes as f64 / 1e6 / seconds.max(1e-9),
+                                "checkpoint {} ({:.2} MB in {seconds:.3} s, signal; the step in progress is abandoned)",
+                                saved.path.display(), saved.bytes as f64 / 1e6);
+                            if let Some(job) = &job {
+                                let name = saved
+                                    .path
+                                    .file_name()
+                                    .map(|n| n.to_string_lossy().to_string())
+                                    .unwrap_or_default();
+                                if let Err(e) =
+                                    job.set_latest_checkpoint(&name, state.step, state.time)
+                                {
+                                    warn!("cannot record the checkpoint in {}: {e}", job.manifest_path().display());
+                                }
+                            }
+                            (Exit::Checkpointed, why)
+                        }
+                        Err(e) if e.is_io() => (
+                            Exit::Io,
+                            format!("checkpoint of step {} failed: {e}", state.step),
+                        ),
+                        Err(e) => (
+                            Exit::Numerical,
+                            format!("checkpoint of step {} failed: {e}", state.step),
+                        ),
+                    };
+                    let wall_s = started.elapsed().as_secs_f64();
+                    info!(target: EV, event = "end", reason = %reason, exit_code = code.code(),
+                        step = state.step, time = state.time, wall_s, "{code}: {reason}");
+                    if let (Some(job), Some(i)) = (&job, attempt_index) {
+                        if let Err(e) = job.end_attempt(
+                            i,
+                            code.code(),
+                            &reason,
+                            Some(state.step),
+                            Some(state.time),
+                        ) {
+                            warn!("cannot record the end of attempt {} in {}: {e}", i + 1, job.manifest_path().display());
+                        }
+                    }
+                    std::process::exit(code.code());
+                })
+            });
+        if let Err(e) = spawned {
+            warn!("fast stop disabled: cannot start its thread: {e}");
+            self.fast = None;
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn steps(
+        &mut self,
+        tag: &str,
+        solver: &mut Solver<D>,
+        state: &mut State<D>,
+        end_time: f64,
+        rho_w: f64,
+        reached: &mut Reached,
+    ) -> Result<(Exit, String), Fail> {
+        let tag = tag.to_string();
         let mut last_prog = Instant::now();
         let (mut prog_step, mut prog_time) = (state.step, state.time);
         loop {
             if let Some(sig) = self.control.stop_requested() {
+                if let Some(f) = &self.fast {
+                    if f.claimed.swap(true, Ordering::SeqCst) {
+                        // the watcher is writing the checkpoint and ends the process
+                        loop {
+                            std::thread::park();
+                        }
+                    }
+                }
                 let why = format!("{} received", signal_name(sig));
-                self.checkpoint(&tag, &state, "signal", reached)?;
+
+                self.checkpoint(&tag, state, "signal", reached)?;
                 return Ok((Exit::Checkpointed, why));
             }
             if let Some(budget) = self.spec.budget {
@@ -493,13 +662,24 @@ impl<'a, const D: usize> Driver<'a, D> {
                         budget.as_secs_f64(),
                         self.reserve(budget)
                     );
-                    self.checkpoint(&tag, &state, "budget", reached)?;
+                    self.checkpoint(&tag, state, "budget", reached)?;
                     return Ok((Exit::Checkpointed, why));
                 }
             }
 
+            if let (Some(f), Some(threshold)) = (&self.fast, self.spec.fast_stop_above) {
+                if self.step_max >= threshold.as_secs_f64() {
+                    let copy = state.clone();
+                    *f.snapshot.lock().unwrap_or_else(|p| p.into_inner()) = Some(copy);
+                    f.in_step.store(true, Ordering::SeqCst);
+                }
+            }
             let ts = Instant::now();
-            let report = match solver.step(&mut state) {
+            let stepped = solver.step(state);
+            if let Some(f) = &self.fast {
+                f.in_step.store(false, Ordering::SeqCst);
+            }
+            let report = match stepped {
                 Ok(r) => r,
                 Err(e) => {
                     return Err(Fail::new(
@@ -529,13 +709,13 @@ impl<'a, const D: usize> Driver<'a, D> {
             }
             if let Some(k) = report.output {
                 debug_assert_eq!(k + 1, state.next_output);
-                self.frame(&state, rho_w)?;
+                self.frame(state, rho_w)?;
                 reached.frames = state.next_output;
             }
             if report.finished {
-                self.checkpoint(&tag, &state, "final", reached)?;
+                self.checkpoint(&tag, state, "final", reached)?;
                 self.progress(
-                    &state,
+                    state,
                     end_time,
                     report.dt,
                     &mut last_prog,
@@ -560,11 +740,11 @@ impl<'a, const D: usize> Driver<'a, D> {
                 }
             }
             if let Some(why) = due {
-                self.checkpoint(&tag, &state, why, reached)?;
+                self.checkpoint(&tag, state, why, reached)?;
             }
             if last_prog.elapsed() >= self.spec.progress_every {
                 self.progress(
-                    &state,
+                    state,
                     end_time,
                     report.dt,
                     &mut last_prog,
@@ -637,6 +817,10 @@ impl<'a, const D: usize> Driver<'a, D> {
     }
 
     fn frame(&mut self, state: &State<D>, rho_w: f64) -> Result<(), Fail> {
+        let fast = self.fast.clone();
+        let _io = fast
+            .as_ref()
+            .map(|f| f.io.lock().unwrap_or_else(|p| p.into_inner()));
         let Some(w) = self.frames.as_mut() else {
             return Ok(());
         };
@@ -656,6 +840,10 @@ impl<'a, const D: usize> Driver<'a, D> {
         why: &str,
         reached: &mut Reached,
     ) -> Result<(), Fail> {
+        let fast = self.fast.clone();
+        let _io = fast
+            .as_ref()
+            .map(|f| f.io.lock().unwrap_or_else(|p| p.into_inner()));
         if self.last_ckpt_step == Some(state.step) {
             return Ok(()); // this very state is already durable
         }

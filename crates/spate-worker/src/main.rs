@@ -51,6 +51,15 @@ struct Args {
     /// Period of the progress events in log.jsonl and on stderr.
     #[arg(long, value_name = "DURATION", default_value = "10s")]
     progress_every: String,
+    /// Fast stop: once a step takes at least this many milliseconds, keep the state before
+    /// each step in memory, so that a stop signal arriving mid-step is answered at once (that
+    /// state is checkpointed, exit 75; the abandoned step is recomputed on resume, to the same
+    /// bits). Costs one copy of the state per step and twice its memory.
+    #[arg(long, value_name = "MS", default_value_t = 500)]
+    fast_stop_above_ms: u64,
+    /// Always wait for the step in progress before answering a stop signal.
+    #[arg(long)]
+    no_fast_stop: bool,
     /// Only warnings and errors on stderr.
     #[arg(long, short)]
     quiet: bool,
@@ -110,6 +119,7 @@ fn spec(a: &Args, started: Instant) -> Result<RunSpec, (Exit, String)> {
             .and_then(|s| s.parse::<usize>().ok())
             .filter(|&n| n > 0),
     };
+    spec.fast_stop_above = (!a.no_fast_stop).then(|| Duration::from_millis(a.fast_stop_above_ms));
     spec.stderr = if a.quiet {
         StderrLog::Human(tracing::Level::WARN)
     } else {

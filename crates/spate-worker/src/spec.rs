@@ -44,6 +44,12 @@ pub struct RunSpec {
     pub stderr: StderrLog,
     /// When the budget clock started (process start for the binary).
     pub started: Instant,
+    /// Fast stop: when the slowest recent step took at least this long, the state before
+    /// each step is kept in memory, and a stop signal that arrives mid-step is answered at
+    /// once — that state is checkpointed and **the process exits 75** without waiting for the
+    /// step (which is recomputed on resume, to the same bits). `None`: a signal always waits
+    /// for the step in progress. Only for a process that owns the run (the worker binary).
+    pub fast_stop_above: Option<Duration>,
 }
 
 impl RunSpec {
@@ -64,6 +70,7 @@ impl RunSpec {
             threads: None,
             stderr: StderrLog::Human(tracing::Level::INFO),
             started: Instant::now(),
+            fast_stop_above: None,
         }
     }
 
@@ -225,6 +232,10 @@ impl Control {
             0 => None,
             s => Some(s as i32),
         }
+    }
+
+    pub(crate) fn stop_flag(&self) -> Arc<AtomicUsize> {
+        Arc::clone(&self.stop)
     }
 
     pub(crate) fn notify(&self, n: Notice) {

@@ -13,10 +13,10 @@ use common::*;
 
 /// One family of trials: `n` runs of `scene` with `extra` options, each interrupted up to
 /// `max_int` times after a random delay in `delay_ms`.
-fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u32) {
+fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u32) -> u32 {
     let want = reference(scene, &[]);
     let mut rng = Rng::new(&format!("{scene} {extra:?}"));
-    let (mut ints, mut doubles, mut attempts, mut frac) = (0, 0, 0, 0.0);
+    let (mut ints, mut doubles, mut attempts, mut frac, mut mid) = (0, 0, 0, 0.0, 0);
     for i in 0..n {
         let tmp = tempfile::tempdir().expect("tempdir");
         let dir = tmp.path().join("run");
@@ -27,16 +27,19 @@ fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u3
         doubles += t.double_signals;
         attempts += t.attempts;
         frac += t.ckpt_fraction;
+        mid += t.mid_step;
     }
     eprintln!(
         "{scene} {extra:?}: {n} trials bit-identical, {attempts} attempts, {ints} interruptions \
-         ({doubles} with a second signal), {:.0} % of wall time in checkpoint writes",
+         ({doubles} with a second signal, {mid} answered mid-step), {:.0} % of wall time in \
+         checkpoint writes",
         100.0 * frac / n as f64
     );
     assert!(
         ints >= n,
         "{scene}: too few interruptions landed ({ints} in {n} trials)"
     );
+    mid
 }
 
 #[test]
@@ -69,4 +72,17 @@ fn two_d_interrupted_at_random_resumes_bit_identical() {
 #[test]
 fn two_d_interrupted_during_checkpoint_writes_resumes_bit_identical() {
     trials("thacker-2d", &["--checkpoint-every", "0s"], 5, (10, 450), 4);
+}
+
+#[test]
+fn two_d_fast_stop_mid_step_resumes_bit_identical() {
+    // every step keeps a snapshot, so a signal mid-step is answered from the state before it
+    let mid = trials(
+        "thacker-2d",
+        &["--fast-stop-above-ms", "0"],
+        5,
+        (10, 350),
+        4,
+    );
+    assert!(mid >= 1, "no stop was answered mid-step");
 }

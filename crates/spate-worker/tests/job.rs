@@ -98,3 +98,53 @@ fn one_and_two_threads_give_the_same_bits() {
         assert_eq!(start["threads"].as_u64(), Some(threads.parse().unwrap()));
     }
 }
+
+#[test]
+fn log_events_carry_the_contract_fields() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("run");
+    let (st, err) = output(cmd(
+        "wet-1d",
+        &dir,
+        &["--progress-every", "0s", "--budget", "1h"],
+    ));
+    assert_eq!(st.code(), Some(0), "{err}");
+    let ev = log_events(&dir.join("log.jsonl"));
+    for e in &ev {
+        assert!(
+            e["ts"].is_string() && e["level"].is_string() && e["event"].is_string(),
+            "{e}"
+        );
+    }
+    let start = ev.iter().find(|e| e["event"] == "start").expect("start");
+    assert_eq!(start["attempt"], 1);
+    assert!(start["resumed_from"].is_null());
+    let p = ev
+        .iter()
+        .find(|e| e["event"] == "progress")
+        .expect("progress");
+    for k in [
+        "step",
+        "time",
+        "end_time",
+        "dt",
+        "particles",
+        "mass",
+        "rate",
+        "eta_s",
+        "budget_left_s",
+    ] {
+        assert!(p[k].is_number(), "progress.{k} in {p}");
+    }
+    let c = ev
+        .iter()
+        .find(|e| e["event"] == "checkpoint")
+        .expect("checkpoint");
+    for k in ["file", "bytes", "seconds", "step", "time", "reason"] {
+        assert!(!c[k].is_null(), "checkpoint.{k} in {c}");
+    }
+    let end = ev.last().expect("events");
+    assert_eq!(end["event"], "end");
+    assert_eq!(end["exit_code"], 0);
+    assert!(end["reason"].as_str().unwrap_or("").contains("end time"));
+}

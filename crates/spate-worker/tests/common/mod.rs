@@ -205,6 +205,8 @@ pub struct Trial {
     pub double_signals: u32,
     /// Seconds of checkpoint writing over seconds of attempt wall time (log-based).
     pub ckpt_fraction: f64,
+    /// Attempts whose stop was answered mid-step from the state before the step (fast stop).
+    pub mid_step: u32,
 }
 
 /// Runs `scene_name` in `dir` to the end, interrupting each attempt with a random stop
@@ -259,6 +261,15 @@ pub fn run_interrupted(
         }
     }
     t.ckpt_fraction = checkpoint_time_fraction(&dir.join("log.jsonl"));
+    t.mid_step = log_events(&dir.join("log.jsonl"))
+        .iter()
+        .filter(|e| {
+            e["event"] == "end"
+                && e["reason"]
+                    .as_str()
+                    .is_some_and(|r| r.contains("answered from the state before it"))
+        })
+        .count() as u32;
     t
 }
 

@@ -289,14 +289,7 @@ impl Outputs {
                 h,
                 volume: &volume,
             };
-            let g = shepard_grid(
-                spec,
-                &input,
-                &[d, u, vv],
-                |r, h| w::<2>(r, h),
-                2.0,
-                GRID_MIN_WEIGHT,
-            )?;
+            let g = shepard_grid(spec, &input, &[d, u, vv], w::<2>, 2.0, GRID_MIN_WEIGHT)?;
             write_grd_set(&self.dir, k + 1, &g[0], &g[1], &g[2])?;
         }
         if let Some(p) = self.part.as_mut() {

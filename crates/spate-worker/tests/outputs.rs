@@ -267,3 +267,55 @@ fn a_stopped_and_resumed_run_ends_with_the_same_files() {
         "gauge rows: none missing or doubled"
     );
 }
+
+#[test]
+fn a_1d_dam_break_gets_profile_plots_and_gauges() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/wet-1d.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(src).expect("read wet-1d")).expect("json");
+    v["time"]["end"] = serde_json::json!(10.05);
+    v["output"] = serde_json::json!({
+        "plots": true,
+        "swe_sphysics": true,
+        "gauges": [
+            { "name": "upstream", "at": [500.0] },
+            { "name": "dam", "at": [1000.0] }
+        ],
+        "gauge_interval": 1.0
+    });
+    let scene = tmp.path().join("wet-1d-plots.json");
+    std::fs::write(&scene, v.to_string()).expect("write scene");
+    let dir = tmp.path().join("run");
+    let mut s = RunSpec::new(&scene, &dir);
+    s.stderr = StderrLog::Off;
+    let o = run(s, &Control::new());
+    assert_eq!(o.exit, Exit::Done, "{}", o.reason);
+    let f = files(&dir);
+    for k in 0..3 {
+        let name = format!("plots/profile_{k:06}.png");
+        assert!(
+            f.get(&name).is_some_and(|p| p.starts_with(b"\x89PNG")),
+            "{name} missing"
+        );
+    }
+    assert!(f.contains_key("plots/gauges.png"));
+    assert_eq!(f.keys().filter(|k| k.starts_with("PART_")).count(), 3);
+    let gs = read_gauges(dir.join("output/gauges.csv")).expect("gauges.csv");
+    // a row at 0 and after each step past 1, 2, …, 10 s (frames at 5 and 10 s coincide)
+    assert_eq!(gs.times.len(), 11, "{:?}", gs.times);
+    for (t, s) in gs.times.iter().zip(&gs.samples) {
+        // the rarefaction reaches x = 500 m only after about 50 s
+        assert!(
+            (s[0].depth - 10.0).abs() < 0.1,
+            "upstream {} m at {t}",
+            s[0].depth
+        );
+        assert!(
+            s[1].depth > 4.9 && s[1].depth < 10.1,
+            "dam {} m at {t}",
+            s[1].depth
+        );
+    }
+}

@@ -15,6 +15,7 @@ use tracing::{error, info, warn};
 use crate::events::{self, JsonLines, EVENT_TARGET as EV};
 use crate::exit::Exit;
 use crate::frames::frame_of;
+use crate::outputs::Outputs;
 use crate::spec::{jobs_exit, signal_name, Control, Notice, Outcome, RunSpec};
 
 /// Version written into checkpoint headers.
@@ -286,6 +287,8 @@ struct Driver<'a, const D: usize> {
     attempt: u64,
     store: CheckpointStore,
     frames: Option<FrameWriter>,
+    /// VTU/PVD, Surfer grids, PART/DT, gauges and plots (the scene's `output` section).
+    outputs: Option<Outputs>,
     /// Estimated seconds of one checkpoint write (the slowest recent one).
     ckpt_est: f64,
     /// Slowest recent step, seconds.
@@ -329,6 +332,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             attempt,
             store: CheckpointStore::new(spec.checkpoints_dir(), spec.keep),
             frames: None,
+            outputs: None,
             ckpt_est: 0.0,
             step_max: 0.0,
             last_ckpt_step: None,
@@ -484,6 +488,15 @@ impl<'a, const D: usize> Driver<'a, D> {
             self.frames =
                 Some(FrameWriter::open(self.spec.output_dir(), next).map_err(|e| output_fail(&e))?);
         }
+        let next = if resumed_from.is_some() {
+            state.next_output
+        } else {
+            0
+        };
+        self.outputs = Some(
+            Outputs::open(self.scene, self.spec.output_dir(), next, &state)
+                .map_err(|e| output_fail(&e))?,
+        );
         reached.frames = state.next_output;
         if resumed_from.is_none() {
             // A new run: frame 0 at t = 0 and a first checkpoint (which also measures the
@@ -707,6 +720,9 @@ impl<'a, const D: usize> Driver<'a, D> {
                     particles: state.fluid.len(),
                 });
             }
+            if let Some(o) = self.outputs.as_mut() {
+                o.after_step(state).map_err(|e| output_fail(&e))?;
+            }
             if let Some(k) = report.output {
                 debug_assert_eq!(k + 1, state.next_output);
                 self.frame(state, rho_w)?;
@@ -714,6 +730,9 @@ impl<'a, const D: usize> Driver<'a, D> {
             }
             if report.finished {
                 self.checkpoint(&tag, state, "final", reached)?;
+                if let Some(o) = self.outputs.take() {
+                    o.finish().map_err(|e| output_fail(&e))?;
+                }
                 self.progress(
                     state,
                     end_time,
@@ -821,11 +840,15 @@ impl<'a, const D: usize> Driver<'a, D> {
         let _io = fast
             .as_ref()
             .map(|f| f.io.lock().unwrap_or_else(|p| p.into_inner()));
+        let frame = frame_of(state, rho_w);
+        if let Some(o) = self.outputs.as_mut() {
+            o.write_frame(&frame, state, state.dt_prev)
+                .map_err(|e| output_fail(&e))?;
+        }
         let Some(w) = self.frames.as_mut() else {
             return Ok(());
         };
         let index = w.next_frame();
-        let frame = frame_of(state, rho_w);
         let entry = w.write(&frame).map_err(|e| output_fail(&e))?;
         let path = w.dir().join(&entry.path);
         tracing::debug!("frame {index} at t = {} s: {}", state.time, path.display());
@@ -844,6 +867,9 @@ impl<'a, const D: usize> Driver<'a, D> {
         let _io = fast
             .as_ref()
             .map(|f| f.io.lock().unwrap_or_else(|p| p.into_inner()));
+        if let Some(o) = self.outputs.as_mut() {
+            o.sync().map_err(|e| output_fail(&e))?; // gauge rows up to this state on disk
+        }
         if self.last_ckpt_step == Some(state.step) {
             return Ok(()); // this very state is already durable
         }

@@ -160,6 +160,8 @@ pub struct NeighbourLists {
     /// The search radius factor of each particle when the lists were built: the lists hold every
     /// pair with `r < 2·max(reach_i, reach_j)`.
     reach: Vec<f64>,
+    /// Positions when the lists were built, flattened (`D` values per particle).
+    anchor: Vec<f64>,
 }
 
 impl NeighbourLists {
@@ -174,6 +176,7 @@ impl NeighbourLists {
                 offsets: vec![0],
                 indices: Vec::new(),
                 reach: Vec::new(),
+                anchor: Vec::new(),
             };
         }
         // Cell side from a high order statistic of the reach, so that at most MAX_LARGE
@@ -243,6 +246,7 @@ impl NeighbourLists {
             offsets,
             indices,
             reach: reach.to_vec(),
+            anchor: x.iter().flat_map(|p| p.iter().copied()).collect(),
         }
     }
 
@@ -262,9 +266,31 @@ impl NeighbourLists {
         self.len() == 0
     }
 
-    /// Whether smoothing lengths `h` are still covered: every `h_i ≤ reach_i`.
-    pub fn covers(&self, h: &[f64]) -> bool {
-        h.len() == self.reach.len() && h.iter().zip(&self.reach).all(|(a, b)| a <= b)
+    /// Whether the lists still hold every pair with `r < 2·max(h_i, h_j)` for the particles
+    /// now at `x` with smoothing lengths `h`: true when `h_k + d_max ≤ reach_k` for every
+    /// particle, `d_max` being the largest displacement since the build (then
+    /// `r_build ≤ r + 2·d_max < 2·max(reach_i, reach_j)`).
+    ///
+    /// Every sum over a row tests the exact kernel support, so any valid lists give the same
+    /// bits as freshly built ones: reusing them is invisible in the results.
+    pub fn valid_for<const D: usize>(&self, x: &[Vector<D>], h: &[f64]) -> bool {
+        if x.len() != self.reach.len() || h.len() != x.len() || self.anchor.len() != D * x.len() {
+            return false;
+        }
+        let dmax = x
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let mut d2 = 0.0;
+                for c in 0..D {
+                    let e = p[c] - self.anchor[i * D + c];
+                    d2 += e * e;
+                }
+                d2
+            })
+            .reduce(|| 0.0, f64::max)
+            .sqrt();
+        h.par_iter().zip(&self.reach).all(|(a, b)| a + dmax <= *b)
     }
 
     /// Total number of stored pairs (diagnostics).

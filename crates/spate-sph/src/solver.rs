@@ -473,7 +473,7 @@ fn step_impl<
     if !sc
         .lists
         .as_ref()
-        .is_some_and(|l| l.len() == st.fluid.len() && l.covers(&st.fluid.h))
+        .is_some_and(|l| l.valid_for(&st.fluid.x, &st.fluid.h))
     {
         let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
@@ -690,7 +690,9 @@ fn step_impl<
 
     // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
     let nr = st.step.is_multiple_of(u64::from(p.nr_every_steps.max(1)));
-    sc.lists = None;
+    if removed > 0 {
+        sc.lists = None; // indices shifted
+    }
     let (nr_max, nr_fail) = density_solve::<D, WALLS>(sc, p, st, &rho_pred, nr);
     finish_density::<D, S, MUSCL, WALLS>(sc, p, st);
 
@@ -755,9 +757,15 @@ fn density_solve<const D: usize, const WALLS: bool>(
     let h_start: Vec<f64> = (0..f.len())
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho_start[i]))
         .collect();
+    // Lists from the previous step are reused while still valid (Verlet-style); results do
+    // not depend on it, since every sum tests the exact kernel support.
+    let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
     if !nr {
-        let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
-        sc.lists = Some(NeighbourLists::build(&f.x, &reach));
+        let lists = reused.unwrap_or_else(|| {
+            let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+            NeighbourLists::build(&f.x, &reach)
+        });
+        sc.lists = Some(lists);
         st.fluid.rho.copy_from_slice(rho_start);
         st.fluid.h = h_start;
         return (0, 0);
@@ -765,20 +773,24 @@ fn density_solve<const D: usize, const WALLS: bool>(
     let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
     let walls = wall_parts::<D, WALLS>(sc, st);
     loop {
-        let lists = NeighbourLists::build(&f.x, &reach);
+        let lists = reused
+            .take()
+            .unwrap_or_else(|| NeighbourLists::build(&f.x, &reach));
         let dim = D as f64;
-        let results: Vec<(f64, f64, u32, bool)> = (0..f.len())
+        let results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
             .into_par_iter()
             .map(|i| {
                 let xi = f.x[i];
                 let (m, h0, rho0) = (f.mass[i], f.h0[i], f.rho0[i]);
                 let mut rho = rho_start[i];
                 let mut h = h_of_rho::<D>(h0, rho0, rho);
+                let mut h_peak = h;
                 let mut fixed_point = false;
                 let mut converged = false;
                 let mut iters = 0;
                 while iters <= p.nr_max_iterations {
                     iters += 1;
+                    h_peak = h_peak.max(h);
                     let k = Scaled::new::<D>(h);
                     let mut s = m * k.w;
                     let mut alpha = 0.0;
@@ -828,14 +840,15 @@ fn density_solve<const D: usize, const WALLS: bool>(
                         break;
                     }
                 }
-                (rho, h, iters, converged)
+                (rho, h, iters, converged, h_peak.max(h))
             })
             .collect();
-        let hs: Vec<f64> = results.iter().map(|r| r.1).collect();
-        if lists.covers(&hs) {
+        // the lists must have covered every iterate's support, not only the final one
+        let peaks: Vec<f64> = results.iter().map(|r| r.4).collect();
+        if lists.valid_for(&f.x, &peaks) {
             let mut nmax = 0;
             let mut fails = 0;
-            for (i, (rho, h, it, ok)) in results.into_iter().enumerate() {
+            for (i, (rho, h, it, ok, _)) in results.into_iter().enumerate() {
                 st.fluid.rho[i] = rho;
                 st.fluid.h[i] = h;
                 nmax = nmax.max(it);
@@ -845,7 +858,7 @@ fn density_solve<const D: usize, const WALLS: bool>(
             return (nmax, fails);
         }
         // some h grew past the lists' reach: widen and redo from the same start (deterministic)
-        for (r, h) in reach.iter_mut().zip(&hs) {
+        for (r, h) in reach.iter_mut().zip(&peaks) {
             *r = r.max(h * REACH_MARGIN);
         }
     }

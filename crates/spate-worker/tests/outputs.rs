@@ -319,3 +319,77 @@ fn a_1d_dam_break_gets_profile_plots_and_gauges() {
         );
     }
 }
+
+/// Runs the worker binary on the test scene in `dir` until done, sending SIGTERM to each
+/// attempt after `delays_ms[i]` (attempts past the list run to the end). Returns how many
+/// attempts exited 75.
+fn binary_with_sigterms(dir: &Path, extra: &[&str], delays_ms: &[u64]) -> u32 {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let mut stopped = 0;
+    for attempt in 0..40 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_spate-worker"))
+            .arg("--scene")
+            .arg(scene())
+            .arg("--dir")
+            .arg(dir)
+            .arg("-q")
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn spate-worker");
+        if let Some(&ms) = delays_ms.get(attempt) {
+            let until = Instant::now() + Duration::from_millis(ms);
+            while Instant::now() < until && child.try_wait().expect("try_wait").is_none() {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            if child.try_wait().expect("try_wait").is_none() {
+                // SAFETY: plain kill(2) on our own child.
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+                }
+            }
+        }
+        let out = child.wait_with_output().expect("wait");
+        match out.status.code() {
+            Some(0) => return stopped,
+            Some(75) => stopped += 1,
+            other => panic!(
+                "attempt {attempt} ended {other:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ),
+        }
+    }
+    panic!("too many attempts");
+}
+
+#[test]
+fn real_sigterms_with_and_without_fast_stop_leave_the_same_files() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (_, want) = reference();
+    let mut total = 0;
+    for extra in [&[][..], &["--fast-stop-above-ms", "0"][..]] {
+        for delays in [[40u64, 40, 40], [90, 15, 60]] {
+            let tmp = tempfile::tempdir().expect("tempdir");
+            total += binary_with_sigterms(tmp.path(), extra, &delays);
+            let got = files(tmp.path());
+            assert_eq!(
+                got.keys().collect::<Vec<_>>(),
+                want.keys().collect::<Vec<_>>(),
+                "{extra:?} {delays:?}: same output files"
+            );
+            for (k, v) in want.iter() {
+                if !k.ends_with(".png") {
+                    assert!(got.get(k) == Some(v), "{extra:?} {delays:?}: {k} differs");
+                }
+            }
+        }
+    }
+    eprintln!("{total} attempts stopped by SIGTERM (exit 75) and resumed");
+    assert!(
+        total >= 2,
+        "at least some SIGTERMs landed before the end ({total})"
+    );
+}

@@ -15,6 +15,19 @@ use common::*;
 /// `max_int` times after a random delay in `delay_ms`.
 fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u32) -> u32 {
     let want = reference(scene, &[]);
+    // Signals must land while the run is going on whatever the build and machine speed:
+    // cap the random delays at 60 % of an uninterrupted run with the same options.
+    let probe = tempfile::tempdir().expect("tempdir");
+    let t0 = std::time::Instant::now();
+    let (st, err) = output(cmd(scene, &probe.path().join("probe"), extra));
+    assert_eq!(
+        st.code(),
+        Some(0),
+        "uninterrupted {scene} run failed: {err}"
+    );
+    let run_ms = t0.elapsed().as_millis() as u64;
+    let hi = delay_ms.1.min(run_ms * 6 / 10).max(10);
+    let delay_ms = (delay_ms.0.min(hi / 3).max(2), hi);
     let mut rng = Rng::new(&format!("{scene} {extra:?}"));
     let (mut ints, mut doubles, mut attempts, mut frac, mut mid) = (0, 0, 0, 0.0, 0);
     for i in 0..n {

@@ -505,7 +505,10 @@ fn real_worker_longer_than_its_slot() {
         if w >= 40.0 {
             break (scene, out, w);
         }
-        assert!(f < 500.0, "cannot make the scene long enough (spacing / {f:.0} took {w:.1} s)");
+        assert!(
+            f < 500.0,
+            "cannot make the scene long enough (spacing / {f:.0} took {w:.1} s)"
+        );
         // work ~ f^2 (particles x steps)
         f *= ((48.0 / w.max(0.5)).sqrt()).clamp(1.1, 4.0);
     };

@@ -94,7 +94,6 @@ fn parma_gate_dam_break_runs_to_end_with_a_jet_through_the_gate() {
 }
 
 #[test]
-#[ignore = "≈2 min in release; run with --ignored (figures in the issue note)"]
 fn cadam_bend_runs_to_end_and_reflects_at_the_bend() {
     let mut run = build2(&scene("cadam-bend-2d"));
     let mut bend_depth = Vec::new();

@@ -8,7 +8,7 @@ name=$(basename "$scene" .json)
 out=${2:-out/$name}
 cargo build --release -p spate -p spate-worker
 rm -rf "$out"
-./target/release/spate run "$scene" --out "$out"
+cargo run --release -q -p spate -- run "$scene" --out "$out"
 echo
 echo "frames:      $out/output/frames.csv (one CSV per output time beside it)"
 echo "checkpoints: $out/checkpoints/"

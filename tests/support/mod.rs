@@ -2,7 +2,7 @@
 //! run them to an output time.
 #![allow(dead_code)]
 
-use spate_scene::{Bed, FluidRegion, Run, Scene, Simulation};
+use spate_scene::{Run, Scene, Simulation};
 use spate_sph::StepReport;
 use std::path::{Path, PathBuf};
 
@@ -19,20 +19,7 @@ pub fn scene(name: &str) -> Scene {
 
 /// Multiply every fluid and bed spacing by `factor` (2 = coarser, 0.5 = finer).
 pub fn scale_spacing(scene: &mut Scene, factor: f64) {
-    for r in &mut scene.fluid {
-        match r {
-            FluidRegion::Block1d { spacing, .. }
-            | FluidRegion::Block2d { spacing, .. }
-            | FluidRegion::Circle { spacing, .. } => *spacing *= factor,
-        }
-    }
-    match &mut scene.bed {
-        Bed::PlaneSlope { spacing, .. }
-        | Bed::Parabolic { spacing, .. }
-        | Bed::Paraboloid { spacing, .. } => *spacing *= factor,
-        Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
-        Bed::Flat { .. } | Bed::File { .. } => {}
-    }
+    scene.scale_spacing(factor);
 }
 
 /// Build a 1-D run.

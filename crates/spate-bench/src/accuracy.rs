@@ -25,7 +25,7 @@ use crate::report::{pct, sci, write_csv, write_text, Table};
 use anyhow::{bail, Context};
 use spate_exact::{ErrorNorms, Exact1D, Ritter, Stoker, ThackerPlanar};
 use spate_output::plot::{plot_speed_error, Curve, SpeedErrorOptions};
-use spate_scene::{Bed, FluidRegion, Run, Scene, Simulation};
+use spate_scene::{FluidRegion, Run, Scene, Simulation};
 use std::path::{Path, PathBuf};
 
 /// Options of the `accuracy` subcommand.
@@ -146,24 +146,6 @@ fn cases(quick: bool) -> anyhow::Result<Vec<Case>> {
     ])
 }
 
-/// Multiply every fluid and bed spacing of a scene by `factor`.
-fn scale_spacing(scene: &mut Scene, factor: f64) {
-    for region in &mut scene.fluid {
-        match region {
-            FluidRegion::Block1d { spacing, .. }
-            | FluidRegion::Block2d { spacing, .. }
-            | FluidRegion::Circle { spacing, .. } => *spacing *= factor,
-        }
-    }
-    match &mut scene.bed {
-        Bed::PlaneSlope { spacing, .. }
-        | Bed::Parabolic { spacing, .. }
-        | Bed::Paraboloid { spacing, .. } => *spacing *= factor,
-        Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
-        Bed::Flat { .. } | Bed::File { .. } => {}
-    }
-}
-
 /// The fluid spacings of a scene, e.g. "10/20".
 fn spacings(scene: &Scene) -> String {
     let v: Vec<String> = scene
@@ -234,7 +216,7 @@ fn step_until<const D: usize>(
 
 fn run_one(case: &Case, base: &Scene, dir: &Path, factor: f64) -> anyhow::Result<Outcome> {
     let mut scene = base.clone();
-    scale_spacing(&mut scene, factor);
+    scene.scale_spacing(factor);
     // Land exactly on the comparison time: make it the fourth output time.
     let stop_output = case.t_compare.map(|t| {
         scene.time.output_interval = t / 4.0;
@@ -662,6 +644,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use spate_scene::Bed;
 
     fn jobs() -> PathBuf {
         PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"))
@@ -671,14 +654,14 @@ mod tests {
     fn spacing_scales_fluid_and_bed() {
         let mut s = Scene::from_path(&jobs().join("dam-break-1d-wet.json")).unwrap();
         assert_eq!(spacings(&s), "10/20");
-        scale_spacing(&mut s, 0.5);
+        s.scale_spacing(0.5);
         assert_eq!(spacings(&s), "5/10");
         let Bed::PlaneSlope { spacing, .. } = s.bed else {
             panic!("the wet dam break has a plane-slope bed");
         };
         assert_eq!(spacing, 5.0);
         let mut t = Scene::from_path(&jobs().join("thacker-2d.json")).unwrap();
-        scale_spacing(&mut t, 2.0);
+        t.scale_spacing(2.0);
         assert_eq!(spacings(&t), "100");
         assert!(matches!(t.bed, Bed::Paraboloid { spacing, .. } if spacing == 100.0));
     }

@@ -58,6 +58,25 @@ impl Scene {
         })
     }
 
+    /// Multiply every fluid and bed spacing by `factor` (2 = coarser, 0.5 = finer), for
+    /// resolution studies. Beds read from a file keep their own resolution.
+    pub fn scale_spacing(&mut self, factor: f64) {
+        for region in &mut self.fluid {
+            match region {
+                FluidRegion::Block1d { spacing, .. }
+                | FluidRegion::Block2d { spacing, .. }
+                | FluidRegion::Circle { spacing, .. } => *spacing *= factor,
+            }
+        }
+        match &mut self.bed {
+            Bed::PlaneSlope { spacing, .. }
+            | Bed::Parabolic { spacing, .. }
+            | Bed::Paraboloid { spacing, .. } => *spacing *= factor,
+            Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
+            Bed::Flat { .. } | Bed::File { .. } => {}
+        }
+    }
+
     /// Files the scene reads besides itself, relative to its folder.
     pub fn referenced_files(&self) -> Vec<String> {
         match &self.bed {

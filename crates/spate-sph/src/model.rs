@@ -11,6 +11,8 @@ use crate::params::Stabilisation;
 pub trait StabilisationTerm: Copy + Send + Sync + 'static {
     /// Whether the pair pressure comes from the two-shock Riemann solver (Π is then zero).
     const RIEMANN: bool;
+    /// The term's value for a run (its coefficients come from the scene's choice).
+    fn from_choice(choice: Stabilisation) -> Self;
     /// Π for a pair with reconstructed velocity jump projected on `r`: `s = r_ij·(v_R − v_L)`.
     fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64;
 }
@@ -24,6 +26,12 @@ pub struct ArtificialViscosity {
 
 impl StabilisationTerm for ArtificialViscosity {
     const RIEMANN: bool = false;
+    fn from_choice(choice: Stabilisation) -> Self {
+        match choice {
+            Stabilisation::ArtificialViscosity { alpha } => ArtificialViscosity { alpha },
+            _ => unreachable!("the step was chosen for artificial viscosity"),
+        }
+    }
     #[inline(always)]
     fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64 {
         if s < 0.0 {
@@ -43,6 +51,9 @@ pub struct LaxFriedrichs;
 
 impl StabilisationTerm for LaxFriedrichs {
     const RIEMANN: bool = false;
+    fn from_choice(_: Stabilisation) -> Self {
+        LaxFriedrichs
+    }
     #[inline(always)]
     fn pi(&self, s: f64, r2: f64, c_bar: f64, h_bar: f64, rho_bar: f64) -> f64 {
         let eta2 = 0.01 * h_bar * h_bar;
@@ -56,6 +67,9 @@ pub struct TwoShockRiemann;
 
 impl StabilisationTerm for TwoShockRiemann {
     const RIEMANN: bool = true;
+    fn from_choice(_: Stabilisation) -> Self {
+        TwoShockRiemann
+    }
     #[inline(always)]
     fn pi(&self, _: f64, _: f64, _: f64, _: f64, _: f64) -> f64 {
         0.0

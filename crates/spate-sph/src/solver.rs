@@ -395,7 +395,7 @@ fn step_impl<
             step: st.step,
         });
     }
-    let stab: S = stabilisation_value::<S>(p);
+    let stab = S::from_choice(p.stabilisation);
     // ---- 1. time step, cut to the next output time or the end time -------------------
     let bed_h_min = if BED {
         st.bottom
@@ -722,17 +722,6 @@ fn step_impl<
     }
     check_finite(st)?;
     Ok(report)
-}
-
-fn stabilisation_value<S: StabilisationTerm>(p: &Params) -> S {
-    // The concrete type was chosen from `p.stabilisation`; rebuild its value from it.
-    let any: Box<dyn std::any::Any> = match p.stabilisation {
-        Stabilisation::ArtificialViscosity { alpha } => Box::new(ArtificialViscosity { alpha }),
-        Stabilisation::LaxFriedrichs => Box::new(LaxFriedrichs),
-        Stabilisation::TwoShockRiemann => Box::new(TwoShockRiemann),
-    };
-    *any.downcast::<S>()
-        .expect("the step was monomorphised for the scene's stabilisation")
 }
 
 fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {

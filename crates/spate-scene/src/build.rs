@@ -3,6 +3,7 @@
 use crate::error::SceneError;
 use crate::format::*;
 use spate_sph::kernel::w;
+use spate_sph::open::{Buffer, Flow, OpenBoundaries, OpenBoundary};
 use spate_sph::{
     bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
     Vector, Walls,
@@ -30,6 +31,100 @@ pub struct Run<const D: usize> {
 fn cells(length: f64, spacing: f64) -> (usize, f64) {
     let n = (length / spacing * (1.0 + 1e-12)).floor() as usize + 1;
     (n, length / n as f64)
+}
+
+/// Open boundaries of the scene with their initial buffer particles (SCHEME.md §8.2): `N`
+/// columns (`N = int(L/Δo) + 1`, `Δo ← L/N`) of two rows at `ξ = −½Δo, −1½Δo` behind each
+/// boundary, with mass `ρw·d_bc(0)·Δo^D/lattice`. `None` without open boundaries.
+fn open_boundaries<const D: usize>(
+    scene: &Scene,
+    base: &Path,
+    next_id: u64,
+) -> Result<Option<OpenBoundaries<D>>, SceneError> {
+    if scene.open_boundaries.is_empty() {
+        return Ok(None);
+    }
+    let rw = scene.physics.rho_w;
+    let coef = scene.numerics.h_coefficient;
+    let mut ob = OpenBoundaries::<D> {
+        next_id,
+        ..Default::default()
+    };
+    let mut buffer = Buffer::<D>::default();
+    for (bi, spec) in scene.open_boundaries.iter().enumerate() {
+        let series = match spec.values() {
+            BoundaryValues::Steady { depth, velocity } => {
+                vec![
+                    [0.0, *depth, *velocity],
+                    [scene.time.end, *depth, *velocity],
+                ]
+            }
+            BoundaryValues::Series(path) => {
+                crate::seriesfile::read(&base.join(path), scene.time.end)?
+            }
+        };
+        let (origin, normal, tangent, length, columns, spacing) = match spec {
+            OpenBoundarySpec::Segment {
+                start, end, normal, ..
+            } => {
+                let t = [end[0] - start[0], end[1] - start[1]];
+                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                let (n, dv) = cells(len, spec.spacing());
+                (
+                    vector::<D>(start),
+                    vector::<D>(normal).normalize(),
+                    vector::<D>(&[t[0] / len, t[1] / len]),
+                    len,
+                    n,
+                    dv,
+                )
+            }
+            OpenBoundarySpec::End { at, normal, .. } => (
+                vector::<D>(&[*at]),
+                vector::<D>(&[*normal]),
+                Vector::<D>::zeros(),
+                0.0,
+                1,
+                spec.spacing(),
+            ),
+        };
+        let h0 = coef * spacing;
+        let lattice = lattice_sum::<D>([spacing; D], h0);
+        let boundary = OpenBoundary {
+            flow: match spec.flow() {
+                FlowKind::Inflow => Flow::Inflow,
+                FlowKind::Outflow => Flow::Outflow,
+            },
+            origin,
+            normal,
+            tangent,
+            length,
+            spacing,
+            min_distance: spec.min_distance(),
+            mass_per_depth: rw * spacing.powi(D as i32) / lattice,
+            h0,
+            series,
+        };
+        let (d0, u0) = boundary.values_at(0.0);
+        let v0 = match boundary.flow {
+            Flow::Inflow => normal * u0,
+            Flow::Outflow => Vector::<D>::zeros(),
+        };
+        for row in [0.5, 1.5] {
+            for k in 0..columns {
+                let along = if D == 1 {
+                    0.0
+                } else {
+                    (k as f64 + 0.5) * spacing
+                };
+                let x = origin + tangent * along - normal * (row * spacing);
+                buffer.push(bi as u32, x, v0, boundary.mass_per_depth * d0, rw * d0);
+            }
+        }
+        ob.boundaries.push(boundary);
+    }
+    ob.buffer = buffer;
+    Ok(Some(ob))
 }
 
 /// Virtual wall particles of the scene (SCHEME.md §7.1), or `None` without walls.
@@ -476,6 +571,7 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         });
     }
     let walls = walls::<D>(scene);
+    let open = open_boundaries::<D>(scene, base, f.id.len() as u64)?;
     let mut state = State {
         fluid: f,
         bottom,
@@ -487,6 +583,7 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         next_output: 1,
         ledger: MassLedger::default(),
         initial_mass: 0.0,
+        open,
     };
     let mut solver = solver_for(scene, &state);
     solver.initialise(&mut state);

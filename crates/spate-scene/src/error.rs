@@ -52,10 +52,10 @@ pub enum SceneError {
         /// Every problem found (not only the first).
         problems: Vec<Problem>,
     },
-    /// A bed file has a malformed row.
+    /// A data file (bed file, boundary series) has a malformed row.
     #[error("{}:{line}: {message}", path.display())]
-    BedFile {
-        /// The bed file.
+    DataFile {
+        /// The file.
         path: PathBuf,
         /// Line (1-based).
         line: usize,

@@ -31,6 +31,11 @@ pub struct Scene {
     /// Closed boundaries (walls); empty means none.
     #[serde(default)]
     pub walls: Vec<Wall>,
+    /// Open boundaries (inflow/outflow buffer zones); empty means none. Not written when
+    /// empty, so the canonical JSON (and the scene hash in checkpoints) of scenes without
+    /// open boundaries is what it was before they existed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub open_boundaries: Vec<OpenBoundarySpec>,
     /// The water initially present.
     pub fluid: Vec<FluidRegion>,
     /// What to write.
@@ -315,6 +320,115 @@ pub enum Wall {
         /// Virtual particle spacing Δv (sets the ghost offsets; half the fluid spacing).
         spacing: f64,
     },
+}
+
+/// What an open boundary imposes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowKind {
+    /// The velocity along the inward normal is imposed (and the depth too when the inflow is
+    /// supercritical); the depth otherwise follows from the water.
+    Inflow,
+    /// The depth is imposed while the flow through the boundary is subcritical; the velocity
+    /// follows from the water (a supercritical outflow takes everything from the water).
+    Outflow,
+}
+
+/// The values an open boundary imposes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BoundaryValues {
+    /// Constant in time.
+    Steady {
+        /// Water depth at the boundary (m).
+        depth: f64,
+        /// Speed along the inward normal (m/s; positive into the water). Used at inflows.
+        velocity: f64,
+    },
+    /// A time series file, path relative to the scene's folder: an optional first line with
+    /// the row count (SWE-SPHysics `*_obc` layout), then rows `t depth velocity` (whitespace
+    /// or commas, `#` comments), times increasing, the last one at or after the end time;
+    /// linearly interpolated.
+    Series(String),
+}
+
+/// An open boundary with a buffer zone of particles behind it (SCHEME.md §8): water enters
+/// or leaves the domain through it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum OpenBoundarySpec {
+    /// 2-D boundary along a straight line from `start` to `end`.
+    Segment {
+        /// First end point.
+        start: [f64; 2],
+        /// Second end point.
+        end: [f64; 2],
+        /// Unit normal pointing into the water.
+        normal: [f64; 2],
+        /// Inflow or outflow.
+        flow: FlowKind,
+        /// Buffer particle spacing Δo (the fluid spacing).
+        spacing: f64,
+        /// Buffer particles closer than this to another are not created (default: half the
+        /// spacing, the reference's `distmin`).
+        #[serde(default)]
+        min_distance: Option<f64>,
+        /// Imposed values.
+        values: BoundaryValues,
+    },
+    /// 1-D boundary at `at` with the water on the side `normal` (+1 or −1) points to.
+    End {
+        /// Position (m).
+        at: f64,
+        /// +1 when the water is at larger x, −1 when at smaller x.
+        normal: f64,
+        /// Inflow or outflow.
+        flow: FlowKind,
+        /// Buffer particle spacing Δo.
+        spacing: f64,
+        /// Minimum distance between buffer particles (default: half the spacing).
+        #[serde(default)]
+        min_distance: Option<f64>,
+        /// Imposed values.
+        values: BoundaryValues,
+    },
+}
+
+impl OpenBoundarySpec {
+    /// Inflow or outflow.
+    pub fn flow(&self) -> FlowKind {
+        match self {
+            OpenBoundarySpec::Segment { flow, .. } | OpenBoundarySpec::End { flow, .. } => *flow,
+        }
+    }
+
+    /// Buffer spacing Δo as written.
+    pub fn spacing(&self) -> f64 {
+        match self {
+            OpenBoundarySpec::Segment { spacing, .. } | OpenBoundarySpec::End { spacing, .. } => {
+                *spacing
+            }
+        }
+    }
+
+    /// Minimum distance between buffer particles (default half the spacing).
+    pub fn min_distance(&self) -> f64 {
+        match self {
+            OpenBoundarySpec::Segment { min_distance, .. }
+            | OpenBoundarySpec::End { min_distance, .. } => {
+                min_distance.unwrap_or(0.5 * self.spacing())
+            }
+        }
+    }
+
+    /// The imposed values.
+    pub fn values(&self) -> &BoundaryValues {
+        match self {
+            OpenBoundarySpec::Segment { values, .. } | OpenBoundarySpec::End { values, .. } => {
+                values
+            }
+        }
+    }
 }
 
 /// A region of water at `t = 0`.

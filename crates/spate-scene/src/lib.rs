@@ -10,6 +10,8 @@ mod bedfile;
 mod build;
 mod error;
 mod format;
+mod seriesfile;
+mod table;
 mod validate;
 
 pub use build::{build_run, params, solver_for, Run, Simulation};
@@ -58,7 +60,7 @@ impl Scene {
         })
     }
 
-    /// Multiply every fluid and bed spacing by `factor` (2 = coarser, 0.5 = finer), for
+    /// Multiply every fluid, bed and open-boundary spacing by `factor` (2 = coarser, 0.5 = finer), for
     /// resolution studies. Beds read from a file keep their own resolution.
     pub fn scale_spacing(&mut self, factor: f64) {
         for region in &mut self.fluid {
@@ -75,14 +77,42 @@ impl Scene {
             Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
             Bed::Flat { .. } | Bed::File { .. } => {}
         }
+        for b in &mut self.open_boundaries {
+            match b {
+                OpenBoundarySpec::Segment {
+                    spacing,
+                    min_distance,
+                    ..
+                }
+                | OpenBoundarySpec::End {
+                    spacing,
+                    min_distance,
+                    ..
+                } => {
+                    *spacing *= factor;
+                    if let Some(d) = min_distance {
+                        *d *= factor;
+                    }
+                }
+            }
+        }
     }
 
-    /// Files the scene reads besides itself, relative to its folder.
+    /// Files the scene reads besides itself, relative to its folder (bed file, then the
+    /// open boundaries' series files, each once).
     pub fn referenced_files(&self) -> Vec<String> {
-        match &self.bed {
-            Bed::File { path } => vec![path.clone()],
-            _ => Vec::new(),
+        let mut files = Vec::new();
+        if let Bed::File { path } = &self.bed {
+            files.push(path.clone());
         }
+        for b in &self.open_boundaries {
+            if let BoundaryValues::Series(path) = b.values() {
+                if !files.contains(path) {
+                    files.push(path.clone());
+                }
+            }
+        }
+        files
     }
 }
 

@@ -354,6 +354,101 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             }
         }
     }
+    for (k, b) in s.open_boundaries.iter().enumerate() {
+        let f = format!("open_boundaries[{k}]");
+        let spacing = b.spacing();
+        c.positive(format!("{f}.spacing"), spacing);
+        let dmin = b.min_distance();
+        if spacing > 0.0 && !(dmin > 0.0 && dmin <= spacing) {
+            c.fail(
+                format!("{f}.min_distance"),
+                dmin,
+                "must be > 0 and at most the spacing (default: half the spacing)",
+            );
+        }
+        match b.values() {
+            BoundaryValues::Steady { depth, velocity } => {
+                c.positive(format!("{f}.values.steady.depth"), *depth);
+                c.finite(format!("{f}.values.steady.velocity"), *velocity);
+                if b.flow() == FlowKind::Inflow && !(*velocity > 0.0) {
+                    c.fail(
+                        format!("{f}.values.steady.velocity"),
+                        velocity,
+                        "must be > 0 at an inflow (the speed along the inward normal)",
+                    );
+                }
+            }
+            BoundaryValues::Series(path) => {
+                if let Some(why) = crate::unsafe_relative_path(path) {
+                    c.fail(format!("{f}.values.series"), path, &why);
+                }
+            }
+        }
+        // the buffer zone, two rows behind the boundary, must lie inside the domain box
+        let behind = 2.0 * spacing;
+        match b {
+            OpenBoundarySpec::Segment {
+                start, end, normal, ..
+            } => {
+                if dim != 2 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "segment",
+                        "is a 2-D boundary; use `end` in 1-D",
+                    );
+                    continue;
+                }
+                c.finite_all(&format!("{f}.start"), start);
+                c.finite_all(&format!("{f}.end"), end);
+                let t = [end[0] - start[0], end[1] - start[1]];
+                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
+                if len.is_nan() || len <= 0.0 {
+                    c.fail(format!("{f}.end"), end, "must differ from start");
+                } else if nl.is_nan() || (nl - 1.0).abs() >= 1e-3 {
+                    c.fail(format!("{f}.normal"), normal, "must be a unit vector");
+                } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
+                    c.fail(
+                        format!("{f}.normal"),
+                        normal,
+                        "must be perpendicular to the segment",
+                    );
+                }
+                let back = |p: &[f64; 2]| [p[0] - behind * normal[0], p[1] - behind * normal[1]];
+                if !inside(start) || !inside(end) || !inside(&back(start)) || !inside(&back(end)) {
+                    c.fail(
+                        f.clone(),
+                        (start, end),
+                        "must lie inside the domain box with its buffer zone (2 spacings behind the boundary)",
+                    );
+                }
+            }
+            OpenBoundarySpec::End { at, normal, .. } => {
+                if dim != 1 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "end",
+                        "is a 1-D boundary; use `segment` in 2-D",
+                    );
+                    continue;
+                }
+                c.finite(format!("{f}.at"), *at);
+                if *normal != 1.0 && *normal != -1.0 {
+                    c.fail(
+                        format!("{f}.normal"),
+                        normal,
+                        "must be +1 (water at larger x) or -1",
+                    );
+                } else if !inside(&[*at]) || !inside(&[at - behind * normal]) {
+                    c.fail(
+                        format!("{f}.at"),
+                        at,
+                        "must lie inside the domain box with its buffer zone (2 spacings behind the boundary)",
+                    );
+                }
+            }
+        }
+    }
     let o = &s.output;
     if let Some(g) = &o.surfer_grid {
         if dim != 2 {

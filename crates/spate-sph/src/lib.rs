@@ -14,12 +14,14 @@
 pub mod kernel;
 pub mod model;
 pub mod neighbours;
+pub mod open;
 pub mod params;
 pub mod solver;
 pub mod state;
 pub mod walls;
 
 pub use model::ModelChoice;
+pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{Params, Stabilisation};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};

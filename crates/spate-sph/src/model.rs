@@ -110,6 +110,8 @@ pub struct ModelChoice {
     pub friction: bool,
     /// Closed boundaries (virtual wall particles) on/off.
     pub walls: bool,
+    /// Open boundaries (buffer zones) on/off.
+    pub open: bool,
 }
 
 impl ModelChoice {
@@ -121,8 +123,11 @@ impl ModelChoice {
             Stabilisation::LaxFriedrichs => "lf",
             Stabilisation::TwoShockRiemann => "riemann",
         };
+        // `/open=1` only when on, so tags of models without open boundaries (and their
+        // checkpoints) are those of earlier versions
+        let open = if self.open { "/open=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

@@ -6,6 +6,7 @@ use crate::model::{
     TwoShockRiemann,
 };
 use crate::neighbours::{CellGrid, NeighbourLists};
+use crate::open::OpenBoundaries;
 use crate::params::{Params, Stabilisation};
 use crate::state::{Matrix, RemovalCause, State, Vector};
 use rayon::prelude::*;
@@ -75,6 +76,10 @@ pub struct StepReport {
     pub nr_not_converged: u32,
     /// Particles removed this step.
     pub removed: u32,
+    /// Buffer particles of open boundaries that became fluid this step.
+    pub entered: u32,
+    /// Fluid particles that left through open boundaries this step.
+    pub left: u32,
     /// `Some(k)` when the step ended exactly on output time `k·interval`.
     pub output: Option<u64>,
     /// Whether the end time was reached.
@@ -94,6 +99,8 @@ struct Scratch<const D: usize> {
     bed_h_max: f64,
     /// Grid over the virtual wall particles (fixed for the run).
     wall_grid: Option<CellGrid<D>>,
+    /// Grid over the buffer particles of open boundaries (rebuilt whenever they move).
+    open_grid: Option<CellGrid<D>>,
 }
 
 /// The solver of one run: its constants and the step chosen for its model.
@@ -116,51 +123,89 @@ fn fns<
     const BED: bool,
     const FRIC: bool,
     const WALLS: bool,
+    const OPEN: bool,
 >() -> (StepFn<D>, InitFn<D>) {
     (
-        step_impl::<D, S, MUSCL, BED, FRIC, WALLS>,
-        init_impl::<D, S, MUSCL, BED, FRIC, WALLS>,
+        step_impl::<D, S, MUSCL, BED, FRIC, WALLS, OPEN>,
+        init_impl::<D, S, MUSCL, BED, FRIC, WALLS, OPEN>,
     )
+}
+
+fn sel_o<
+    const D: usize,
+    S: StabilisationTerm,
+    const M: bool,
+    const B: bool,
+    const F: bool,
+    const W: bool,
+>(
+    o: bool,
+) -> (StepFn<D>, InitFn<D>) {
+    if o {
+        fns::<D, S, M, B, F, W, true>()
+    } else {
+        fns::<D, S, M, B, F, W, false>()
+    }
 }
 
 fn sel_w<const D: usize, S: StabilisationTerm, const M: bool, const B: bool, const F: bool>(
     w: bool,
+    o: bool,
 ) -> (StepFn<D>, InitFn<D>) {
     if w {
-        fns::<D, S, M, B, F, true>()
+        sel_o::<D, S, M, B, F, true>(o)
     } else {
-        fns::<D, S, M, B, F, false>()
+        sel_o::<D, S, M, B, F, false>(o)
     }
 }
 
 fn sel_f<const D: usize, S: StabilisationTerm, const M: bool, const B: bool>(
     f: bool,
     w: bool,
+    o: bool,
 ) -> (StepFn<D>, InitFn<D>) {
     if f {
-        sel_w::<D, S, M, B, true>(w)
+        sel_w::<D, S, M, B, true>(w, o)
     } else {
-        sel_w::<D, S, M, B, false>(w)
+        sel_w::<D, S, M, B, false>(w, o)
     }
 }
 
 fn sel_b<const D: usize, S: StabilisationTerm, const M: bool>(
-    b: bool,
-    f: bool,
-    w: bool,
+    m: ModelChoice,
 ) -> (StepFn<D>, InitFn<D>) {
-    if b {
-        sel_f::<D, S, M, true>(f, w)
+    if m.bed {
+        sel_f::<D, S, M, true>(m.friction, m.walls, m.open)
     } else {
-        sel_f::<D, S, M, false>(f, w)
+        sel_f::<D, S, M, false>(m.friction, m.walls, m.open)
     }
 }
 
 fn sel_m<const D: usize, S: StabilisationTerm>(m: ModelChoice) -> (StepFn<D>, InitFn<D>) {
     if m.muscl {
-        sel_b::<D, S, true>(m.bed, m.friction, m.walls)
+        sel_b::<D, S, true>(m)
     } else {
-        sel_b::<D, S, false>(m.bed, m.friction, m.walls)
+        sel_b::<D, S, false>(m)
+    }
+}
+
+/// The step and initialisation for a model in `D` dimensions.
+fn select<const D: usize>(model: ModelChoice) -> (StepFn<D>, InitFn<D>) {
+    match model.stabilisation {
+        Stabilisation::ArtificialViscosity { .. } => sel_m::<D, ArtificialViscosity>(model),
+        Stabilisation::LaxFriedrichs => sel_m::<D, LaxFriedrichs>(model),
+        Stabilisation::TwoShockRiemann => sel_m::<D, TwoShockRiemann>(model),
+    }
+}
+
+/// [`select`] behind a non-generic function: every monomorphised step is compiled once, in
+/// this crate, instead of again in every crate that builds a `Solver<D>` (release builds do
+/// not share generic instances between crates). `Solver::new` downcasts to its own `D`.
+fn select_any(model: ModelChoice, dim: usize) -> Box<dyn std::any::Any> {
+    match dim {
+        1 => Box::new(select::<1>(model)),
+        2 => Box::new(select::<2>(model)),
+        _ => Box::new(()),
     }
 }
 
@@ -174,12 +219,11 @@ impl<const D: usize> Solver<D> {
             bed: state.bottom.is_some(),
             friction,
             walls: state.walls.is_some(),
+            open: state.open.is_some(),
         };
-        let (step_fn, init_fn) = match params.stabilisation {
-            Stabilisation::ArtificialViscosity { .. } => sel_m::<D, ArtificialViscosity>(model),
-            Stabilisation::LaxFriedrichs => sel_m::<D, LaxFriedrichs>(model),
-            Stabilisation::TwoShockRiemann => sel_m::<D, TwoShockRiemann>(model),
-        };
+        let (step_fn, init_fn) = *select_any(model, D)
+            .downcast::<(StepFn<D>, InitFn<D>)>()
+            .unwrap_or_else(|_| panic!("the solver is built for D = 1 and 2, not {D}"));
         let wall_grid = state.walls.as_ref().map(|w| {
             let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
             CellGrid::build(&w.x, 2.0 * h0_max)
@@ -201,6 +245,7 @@ impl<const D: usize> Solver<D> {
                 bed_grid,
                 bed_h_max,
                 wall_grid,
+                open_grid: None,
             },
         }
     }
@@ -242,6 +287,27 @@ fn wall_parts<'a, const D: usize, const WALLS: bool>(
         st.walls.as_ref().zip(sc.wall_grid.as_ref())
     } else {
         None
+    }
+}
+
+/// The open boundaries and their grid when the model has them (`None` compiles the buffer
+/// code away).
+#[inline(always)]
+fn open_parts<'a, const D: usize, const OPEN: bool>(
+    sc: &'a Scratch<D>,
+    st: &'a State<D>,
+) -> Option<(&'a OpenBoundaries<D>, &'a CellGrid<D>)> {
+    if OPEN {
+        st.open.as_ref().zip(sc.open_grid.as_ref())
+    } else {
+        None
+    }
+}
+
+/// Rebuild the grid over the buffer particles (after they moved or changed).
+fn rebuild_open_grid<const D: usize, const OPEN: bool>(sc: &mut Scratch<D>, st: &State<D>) {
+    if OPEN {
+        sc.open_grid = st.open.as_ref().map(|o| o.grid());
     }
 }
 
@@ -322,6 +388,7 @@ fn init_impl<
     const BED: bool,
     const FRIC: bool,
     const WALLS: bool,
+    const OPEN: bool,
 >(
     sc: &mut Scratch<D>,
     p: &Params,
@@ -332,6 +399,7 @@ fn init_impl<
     if BED {
         interpolate_bed(sc, st);
     }
+    rebuild_open_grid::<D, OPEN>(sc, st);
     // Anchor the h–ρ relation on the summation at h0: ρ0 = ρ = Σ m W(h0), h = h0. Interior
     // particles read their nominal depth (masses were set for that); particles at a shoreline
     // or a dry front read a truncated sum, and anchoring there keeps their h at h0 instead of
@@ -341,6 +409,7 @@ fn init_impl<
     let lists = NeighbourLists::build(&st.fluid.x, &reach);
     let f = &st.fluid;
     let walls = wall_parts::<D, WALLS>(sc, st);
+    let open = open_parts::<D, OPEN>(sc, st);
     let sums: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -349,6 +418,11 @@ fn init_impl<
             for &j in lists.of(i) {
                 let r = (f.x[i] - f.x[j as usize]).norm();
                 s += f.mass[j as usize] * w::<D>(r, h);
+            }
+            if let Some((ob, og)) = open {
+                ob.for_each_near(og, &f.x[i], h, |b, _, r2| {
+                    s += ob.buffer.mass[b] * w::<D>(r2.sqrt(), h);
+                });
             }
             if let Some((wl, grid)) = walls {
                 wl.for_each_ghost(
@@ -372,7 +446,13 @@ fn init_impl<
     let h0 = st.fluid.h0.clone();
     st.fluid.h.copy_from_slice(&h0);
     sc.lists = Some(lists);
-    finish_density::<D, S, MUSCL, WALLS>(sc, p, st);
+    if OPEN {
+        let (fl, time) = (&st.fluid, st.time);
+        if let Some(ob) = st.open.as_mut() {
+            ob.update(fl, time, p.g, p.rho_w);
+        }
+    }
+    finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
     st.initial_mass = st.total_mass();
 }
 
@@ -384,6 +464,7 @@ fn step_impl<
     const BED: bool,
     const FRIC: bool,
     const WALLS: bool,
+    const OPEN: bool,
 >(
     sc: &mut Scratch<D>,
     p: &Params,
@@ -445,6 +526,14 @@ fn step_impl<
             limiter = wi;
         }
     }
+    if OPEN {
+        if sc.open_grid.is_none() {
+            rebuild_open_grid::<D, OPEN>(sc, st); // first step after a resume
+        }
+        if let Some(ob) = st.open.as_ref() {
+            cfl_dt = cfl_dt.min(p.courant * ob.courant_limit(p.g, p.rho_w));
+        }
+    }
     let mut dt = if p.variable_dt {
         cfl_dt.min(p.dt_max)
     } else {
@@ -481,6 +570,7 @@ fn step_impl<
     let lists = sc.lists.as_ref().expect("lists were just built");
     let f = &st.fluid;
     let walls = wall_parts::<D, WALLS>(sc, st);
+    let open = open_parts::<D, OPEN>(sc, st);
     let g = p.g;
     let rw = p.rho_w;
     // per-particle constants, so the pair loop pays no sqrt, division or power per pair
@@ -599,6 +689,48 @@ fn step_impl<
                     },
                 );
             }
+            if let Some((ob, og)) = open {
+                // buffer particles of open boundaries: both halves at h_i (SCHEME.md §8.2,
+                // §14 item 12), β_b = 1 (α_b = Dρ_b), zero MUSCL gradient
+                let buf = &ob.buffer;
+                ob.for_each_near(og, &xi, hi, |b, rv, r2| {
+                    if r2 < COINCIDENT {
+                        return;
+                    }
+                    let r = r2.sqrt();
+                    let gi = rv * (ai.k.slope(r) / r);
+                    let (mb, rhob, vb) = (buf.mass[b], buf.rho[b], buf.v[b]);
+                    let db = rhob / rw;
+                    let mut jump = vi - vb;
+                    if MUSCL {
+                        for c in 0..D {
+                            jump[c] = limited_jump(jump[c], f.grad_v[i].column(c).dot(&rv), 0.0);
+                        }
+                    }
+                    if S::RIEMANN {
+                        let n = rv / r;
+                        let mut d_r = di;
+                        if MUSCL {
+                            let dd = di - db;
+                            if dd.abs() > 1e-5 {
+                                d_r = di - 0.5 * (f.grad_d[i].dot(&rv) / dd).clamp(0.0, 1.0) * dd;
+                            }
+                        }
+                        let mean = 0.5 * (vi + vb);
+                        let u_r = (mean + 0.5 * jump).dot(&n);
+                        let u_l = (mean - 0.5 * jump).dot(&n);
+                        let ds = two_shock_depth(g, db, d_r, u_l, u_r);
+                        let pstar = 0.5 * g * rw * ds * ds;
+                        acc -= gi * (mb * pstar * (bi / (rhoi * rhoi) + 1.0 / (rhob * rhob)));
+                    } else {
+                        let c_bar = ai.wave.max((g * db).sqrt() + vb.norm());
+                        let rho_bar = 0.5 * rw * (di + db);
+                        let pi = stab.pi(rv.dot(&jump), r2, c_bar, hi, rho_bar);
+                        acc -= gi * (mb * ((bi + 1.0) * (g / (2.0 * rw)) + pi));
+                    }
+                    ar += (mb / rhob) * (vi - vb).dot(&gi);
+                });
+            }
             // friction coefficient k with S_f = k·v (applied semi-implicitly in the kick)
             let k = if FRIC {
                 let n = if BED { f.manning[i] } else { p.flat_manning };
@@ -643,6 +775,22 @@ fn step_impl<
     let mut rho_pred: Vec<f64> = (0..st.fluid.len())
         .map(|i| st.fluid.rho[i] * (dt * ar[i]).exp())
         .collect();
+    let mut exchange = crate::open::Exchange::default();
+    if OPEN {
+        if let Some(ob) = st.open.as_mut() {
+            ob.drift(dt);
+            exchange = ob.exchange(
+                &mut st.fluid,
+                &mut rho_pred,
+                p.rho_w,
+                (&p.domain_min, &p.domain_max),
+            );
+            if exchange.entered > 0 || exchange.left > 0 {
+                sc.lists = None; // indices shifted or particles added
+            }
+        }
+        rebuild_open_grid::<D, OPEN>(sc, st);
+    }
     let mut keep = vec![true; st.fluid.len()];
     let mut removed = 0u32;
     for i in 0..st.fluid.len() {
@@ -693,8 +841,15 @@ fn step_impl<
     if removed > 0 {
         sc.lists = None; // indices shifted
     }
-    let (nr_max, nr_fail) = density_solve::<D, WALLS>(sc, p, st, &rho_pred, nr);
-    finish_density::<D, S, MUSCL, WALLS>(sc, p, st);
+    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr);
+    if OPEN {
+        let fl = &st.fluid;
+        let t_new = if hits_target { target } else { st.time + dt };
+        if let Some(ob) = st.open.as_mut() {
+            ob.update(fl, t_new, p.g, p.rho_w);
+        }
+    }
+    finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
 
     // ---- 6. time, counters, checks ---------------------------------------------------
     st.step += 1;
@@ -705,6 +860,8 @@ fn step_impl<
         nr_max_iterations: nr_max,
         nr_not_converged: nr_fail,
         removed,
+        entered: exchange.entered,
+        left: exchange.left,
         output: None,
         finished: false,
     };
@@ -735,7 +892,7 @@ fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
 /// Per-particle depth solve from the starting densities `rho_start`: Newton–Raphson when
 /// `nr`, otherwise the predictor is final. Returns the largest iteration count and the number
 /// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
-fn density_solve<const D: usize, const WALLS: bool>(
+fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -761,6 +918,7 @@ fn density_solve<const D: usize, const WALLS: bool>(
     }
     let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
     let walls = wall_parts::<D, WALLS>(sc, st);
+    let open = open_parts::<D, OPEN>(sc, st);
     loop {
         let lists = reused
             .take()
@@ -809,6 +967,13 @@ fn density_solve<const D: usize, const WALLS: bool>(
                             },
                         );
                     }
+                    if let Some((ob, og)) = open {
+                        ob.for_each_near(og, &xi, h, |b, _, r2| {
+                            let r = r2.sqrt();
+                            s += ob.buffer.mass[b] * k.value(r);
+                            alpha -= ob.buffer.mass[b] * r * k.slope(r);
+                        });
+                    }
                     let res = rho - s;
                     converged = res.abs() < p.nr_tolerance * rho;
                     if !fixed_point {
@@ -855,7 +1020,13 @@ fn density_solve<const D: usize, const WALLS: bool>(
 
 /// After the depth is final: α (Ω), and the MUSCL gradients (with the kernel-gradient
 /// correction matrix) the next step's stabilisation uses.
-fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool, const WALLS: bool>(
+fn finish_density<
+    const D: usize,
+    S: StabilisationTerm,
+    const MUSCL: bool,
+    const WALLS: bool,
+    const OPEN: bool,
+>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -864,6 +1035,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool, const
     let f = &st.fluid;
     let rw = p.rho_w;
     let walls = wall_parts::<D, WALLS>(sc, st);
+    let open = open_parts::<D, OPEN>(sc, st);
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
     let out: Vec<(f64, Grads<D>)> = (0..f.len())
         .into_par_iter()
@@ -910,6 +1082,23 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool, const
                         alpha -= mg * r * k.slope(r);
                     },
                 );
+            }
+            if let Some((ob, og)) = open {
+                let buf = &ob.buffer;
+                ob.for_each_near(og, &xi, h, |b, rv, r2| {
+                    let r = r2.sqrt();
+                    let dw = k.slope(r);
+                    alpha -= buf.mass[b] * r * dw;
+                    if MUSCL && r2 >= COINCIDENT {
+                        let vb = buf.mass[b] / buf.rho[b];
+                        let grad = rv * (dw / r);
+                        m += (grad * vb) * (-rv).transpose();
+                        gv += (grad * vb) * (buf.v[b] - f.v[i]).transpose();
+                        if S::RIEMANN {
+                            gd += grad * (vb * (buf.rho[b] - f.rho[i]) / rw);
+                        }
+                    }
+                });
             }
             if MUSCL {
                 if let Some(l) = correction(&m) {

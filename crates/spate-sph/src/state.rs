@@ -86,6 +86,44 @@ impl<const D: usize> Fluid<D> {
         filter(&mut self.grad_v, keep);
         filter(&mut self.grad_d, keep);
     }
+
+    /// Append one particle with `h = h0` and `ρ0 = ρ` (the state of a particle that enters
+    /// through an open boundary). Derived arrays (α, bed fields, MUSCL gradients) that are
+    /// in use get a zero entry; the solver recomputes them before they are read.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_particle(
+        &mut self,
+        id: u64,
+        x: Vector<D>,
+        v: Vector<D>,
+        v_half: Vector<D>,
+        mass: f64,
+        rho: f64,
+        h0: f64,
+    ) {
+        let n = self.len();
+        self.id.push(id);
+        self.x.push(x);
+        self.v.push(v);
+        self.v_half.push(v_half);
+        self.mass.push(mass);
+        self.rho.push(rho);
+        self.h.push(h0);
+        self.h0.push(h0);
+        self.rho0.push(rho);
+        fn grow<T: Clone>(v: &mut Vec<T>, n: usize, zero: T) {
+            if n > 0 && v.len() == n {
+                v.push(zero);
+            }
+        }
+        grow(&mut self.alpha, n, 0.0);
+        grow(&mut self.bed, n, 0.0);
+        grow(&mut self.bed_grad, n, Vector::<D>::zeros());
+        grow(&mut self.bed_hess, n, Matrix::<D>::zeros());
+        grow(&mut self.manning, n, 0.0);
+        grow(&mut self.grad_v, n, Matrix::<D>::zeros());
+        grow(&mut self.grad_d, n, Vector::<D>::zeros());
+    }
 }
 
 /// Bottom particles carrying the bed (fixed for the run).
@@ -184,6 +222,11 @@ pub struct State<const D: usize> {
     pub ledger: MassLedger,
     /// Total fluid mass at the start of the run (for the conservation check).
     pub initial_mass: f64,
+    /// Open boundaries and their buffer particles; `None` when the scene has none (no buffer
+    /// code runs). Last field, read tolerantly: checkpoints written before open boundaries
+    /// existed end before it and load with `None`.
+    #[serde(default, deserialize_with = "crate::open::tolerant_tail")]
+    pub open: Option<crate::open::OpenBoundaries<D>>,
 }
 
 impl<const D: usize> State<D> {

@@ -1,0 +1,73 @@
+//! Checkpoints written by spate 0.1.0 (before open boundaries were part of the state) keep
+//! loading, and a run resumed from one with this build ends bit-identical to the run 0.1.0
+//! finished itself.
+//!
+//! `tests/fixtures/state-0.1.0/` holds a small 1-D scene (sloping bed, friction, MUSCL, closed
+//! ends) and two checkpoints that `spate 0.1.0 run scene.json --checkpoint-every-sim 0.5` wrote
+//! of it: step 36 (mid-run) and step 71 (the end). Never regenerate them: they stand for files
+//! users already have.
+
+mod common;
+
+use common::*;
+use spate_checkpoint::{load_path, Expect};
+use spate_sph::State;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/state-0.1.0")
+}
+
+fn expect() -> Expect {
+    let path = fixture().join("scene.json");
+    let s = spate_scene::Scene::from_path(&path).expect("scene");
+    let hash = spate_scene::scene_hash(&s, &fixture()).expect("hash");
+    let tag = match s.build(&fixture()).expect("build") {
+        spate_scene::Simulation::D1(r) => r.solver.model().tag(1),
+        spate_scene::Simulation::D2(_) => panic!("the fixture is 1-D"),
+    };
+    Expect::new(hash, tag)
+}
+
+#[test]
+fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
+    let expect = expect();
+    let mid: State<1> = load_path(&fixture().join("ckpt-000000000036.spck"), &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+    assert_eq!(mid.step, 36);
+    assert!(mid.open.is_none());
+    let want: State<1> = load_path(&fixture().join("ckpt-000000000071.spck"), &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+
+    // resume the mid-run checkpoint with this build's worker
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("run");
+    std::fs::create_dir_all(dir.join("checkpoints")).expect("mkdir");
+    std::fs::copy(
+        fixture().join("ckpt-000000000036.spck"),
+        dir.join("checkpoints/ckpt-000000000036.spck"),
+    )
+    .expect("copy");
+    let mut c = Command::new(worker());
+    c.arg("--scene")
+        .arg(fixture().join("scene.json"))
+        .arg("--dir")
+        .arg(&dir)
+        .args(["-q", "--restart", "1"]);
+    let (status, stderr) = output(c);
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let last = newest_checkpoint(&dir).expect("a final checkpoint");
+    let got: State<1> = load_path(&last, &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+    assert_eq!(got.step, 71);
+    assert!(
+        got == want,
+        "the resumed run must end exactly where 0.1.0 ended (time {} vs {})",
+        got.time,
+        want.time
+    );
+}

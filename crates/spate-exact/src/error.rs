@@ -16,6 +16,17 @@ pub enum ExactError {
         /// What would have been valid, e.g. `"finite and > 0"`.
         valid: &'static str,
     },
+    /// No steady solution with this discharge: at `x` the specific energy available,
+    /// `E − b(x)`, is below the minimum `3d_c/2` (the flow over the bump is choked and a
+    /// hydraulic jump would travel upstream).
+    Choked {
+        /// Where (m): the crest, or the first point found choked.
+        x: f64,
+        /// `E − b(x)` (m).
+        available: f64,
+        /// `3d_c/2` (m).
+        required: f64,
+    },
     /// The radial finite-volume reference failed (non-finite state or too many steps).
     Numerical(String),
 }
@@ -26,6 +37,14 @@ impl fmt::Display for ExactError {
             ExactError::InvalidParameter { name, value, valid } => {
                 write!(f, "invalid parameter `{name}` = {value}: must be {valid}")
             }
+            ExactError::Choked {
+                x,
+                available,
+                required,
+            } => write!(
+                f,
+                "choked flow at x = {x}: specific energy E - b = {available} m is below the minimum 3d_c/2 = {required} m"
+            ),
             ExactError::Numerical(msg) => write!(f, "numerical failure: {msg}"),
         }
     }

@@ -14,6 +14,7 @@
 //! | Ritter dry-bed dam break (1-D) | [`dambreak::Ritter`] | Ritter (1892); SCHEME.md §13.2 |
 //! | Thacker planar surface in a paraboloid (2-D) | [`thacker::ThackerPlanar`] | Thacker (1981); SWASHES; SCHEME.md §13.4 |
 //! | Lake at rest (1-D / 2-D) | [`lake`] | trivial steady state |
+//! | Steady flow over a bump: supercritical, subcritical, transcritical (1-D) | [`hump::HumpFlow`] | Goutal & Maurel (1997); SWASHES; SCHEME.md §13.3 |
 //! | Radial (cylindrical) dam break, fine 1-D FV reference | [`radial`] | MUSCL–HLL in r-weighted conservative form |
 //!
 //! The sampler traits [`Exact1D`] and [`Exact2D`] give every solution a uniform interface, and
@@ -38,6 +39,7 @@
 
 pub mod dambreak;
 mod error;
+pub mod hump;
 pub mod lake;
 pub mod norms;
 pub mod radial;
@@ -45,6 +47,7 @@ pub mod thacker;
 
 pub use dambreak::{DamBreak, Ritter, Stoker};
 pub use error::ExactError;
+pub use hump::{HumpFlow, HumpRegime, Parabola};
 pub use lake::{LakeAtRest1D, LakeAtRest2D};
 pub use norms::{
     depth_errors_1d, depth_errors_2d, velocity_errors_1d, velocity_errors_2d, ErrorNorms,

@@ -1,0 +1,295 @@
+//! The guide's 2-D tsunami case (4.3.2, SCHEME.md §13.5): the Okushiri / Monai valley 1:400
+//! benchmark on its real 5.488 × 3.402 m grid, `jobs/okushiri-2d.json`.
+//!
+//! * The full run (22.5 s, ≈ 48,000 particles; ignored until open boundaries land on main):
+//!   no particle may cross a wall at any step (the Fortran code leaks 1,213), and the water
+//!   level at gauges 5, 7 and 9 is compared with the measured series
+//!   (`tests/data/okushiri/gauges_ch5_ch7_ch9_m.csv`): RMS difference over 10–22 s, and the
+//!   height and time of the peak in the first 22.5 s. Reference SWE-SPH (Vacondio) figures
+//!   from SCHEME.md §15: peaks 19–27 % low and 0.56–0.75 s late, RMS 0.43–0.50 cm; the draft
+//!   bounds are RMS < 0.8 cm, peak within 40 % and 1.0 s.
+//! * What runs now: the inputs committed with the scene are complete (bed, input wave,
+//!   measured gauges), and the scene without its `open_boundaries` builds with the expected
+//!   particle counts.
+
+mod support;
+use spate_scene::{Run, Scene};
+use spate_sph::bed_elevation_at;
+use std::path::PathBuf;
+use std::time::Instant;
+use support::*;
+
+/// Still-water level (m): the depth at x = 0, datum the tank floor there.
+const STILL: f64 = 0.13535;
+/// Tank: walls at x = 5.488, y = 0 and y = 3.402; the open boundary at x = 0.
+const LX: f64 = 5.488;
+const LY: f64 = 3.402;
+/// Gauges 5, 7, 9.
+const GAUGES: [(&str, [f64; 2]); 3] = [
+    ("ch5", [4.521, 1.196]),
+    ("ch7", [4.521, 1.696]),
+    ("ch9", [4.521, 2.196]),
+];
+const GAUGE_INTERVAL: f64 = 0.05;
+
+fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/okushiri")
+}
+
+/// Rows of numbers of a text file: whitespace or commas, `#` comments, blank lines skipped.
+fn numeric_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
+        .filter(|l| !l.is_empty())
+        .map(|l| {
+            l.split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|s| !s.is_empty())
+                .map(|s| {
+                    s.parse()
+                        .unwrap_or_else(|_| panic!("{s} in {}", path.display()))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The measured series: `(t, [eta5, eta7, eta9])` in s and m.
+fn measured() -> Vec<(f64, [f64; 3])> {
+    numeric_rows(&data_dir().join("gauges_ch5_ch7_ch9_m.csv"))
+        .into_iter()
+        .map(|r| (r[0], [r[1], r[2], r[3]]))
+        .collect()
+}
+
+/// Linear interpolation of gauge `k` of a series sorted by time.
+fn interpolate(series: &[(f64, [f64; 3])], k: usize, t: f64) -> f64 {
+    let j = series
+        .partition_point(|s| s.0 <= t)
+        .clamp(1, series.len() - 1);
+    let (a, b) = (&series[j - 1], &series[j]);
+    let s = ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0);
+    a.1[k] + s * (b.1[k] - a.1[k])
+}
+
+/// Largest value of gauge `k` for `t ≤ until` and its time.
+fn peak(series: &[(f64, [f64; 3])], k: usize, until: f64) -> (f64, f64) {
+    series
+        .iter()
+        .filter(|s| s.0 <= until)
+        .fold((f64::MIN, 0.0), |p, s| {
+            if s.1[k] > p.0 {
+                (s.1[k], s.0)
+            } else {
+                p
+            }
+        })
+}
+
+/// The scene with its `open_boundaries` removed (they do not parse before the feature
+/// lands; after, this still gives the closed-off scene).
+fn okushiri_without_open_boundary() -> Scene {
+    let path = jobs_dir().join("okushiri-2d.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json.as_object_mut().unwrap().remove("open_boundaries");
+    Scene::from_json(&json.to_string(), &path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Water level relative to still water (m) at `p`: a Shepard sum of the particles' surface
+/// (depth + bed elevation) within 2h of the gauge, as the output crate's gauges compute it;
+/// a dry gauge reads the bed (`dry_bed`) minus the still level.
+fn water_level(run: &Run<2>, p: [f64; 2], dry_bed: f64) -> f64 {
+    let f = &run.state.fluid;
+    let (mut s0, mut ss) = (0.0, 0.0);
+    for i in 0..f.len() {
+        let r = ((f.x[i][0] - p[0]).powi(2) + (f.x[i][1] - p[1]).powi(2)).sqrt();
+        if r < 2.0 * f.h[i] && f.rho[i] > 0.0 {
+            let vw = f.mass[i] / f.rho[i] * spate_sph::kernel::w::<2>(r, f.h[i]);
+            s0 += vw;
+            ss += vw * (depth(run, i) + f.bed[i]);
+        }
+    }
+    if s0 > 0.0 {
+        ss / s0 - STILL
+    } else {
+        dry_bed - STILL
+    }
+}
+
+#[test]
+fn okushiri_inputs_are_committed_and_complete() {
+    // the input wave: tsunami_obc layout, first line the row count, then `t depth velocity`
+    let path = jobs_dir().join("data/okushiri-wave.txt");
+    let rows = numeric_rows(&path);
+    assert_eq!(rows[0], vec![451.0]);
+    let wave = &rows[1..];
+    assert_eq!(wave.len(), 451);
+    for (k, r) in wave.iter().enumerate() {
+        assert_eq!(r.len(), 3);
+        assert!(
+            (r[0] - 0.05 * k as f64).abs() < 1e-9,
+            "row {k}: t = {}",
+            r[0]
+        );
+        assert!(r[1] > 0.1238 && r[1] < 0.1516, "row {k}: depth {}", r[1]);
+        assert_eq!(r[2], 0.0);
+    }
+    let scene = okushiri_without_open_boundary();
+    assert!(
+        wave[450][0] >= scene.time.end,
+        "the series must reach the end time"
+    );
+    // the measured gauges, 0–199.55 s every 0.05 s, with the documented peaks
+    let m = measured();
+    assert_eq!(m.len(), 3992);
+    assert!((m[m.len() - 1].0 - 199.55).abs() < 1e-9);
+    for (k, (t, h)) in [(18.35, 0.0369), (17.00, 0.0389), (16.85, 0.0454)]
+        .iter()
+        .enumerate()
+    {
+        let (pk, tk) = peak(&m, k, 25.0);
+        assert!(
+            (pk - h).abs() < 1e-4 && (tk - t).abs() < 1e-9,
+            "ch{k}: {pk} at {tk}"
+        );
+    }
+}
+
+#[test]
+fn okushiri_scene_builds_without_its_open_boundary() {
+    let scene = okushiri_without_open_boundary();
+    let t0 = Instant::now();
+    let run = build2(&scene);
+    let built = t0.elapsed();
+    let f = &run.state.fluid;
+    let bottom = run.state.bottom.as_ref().expect("bed from file");
+    let walls = run.state.walls.as_ref().expect("three walls");
+    let dry_land = bottom.elevation.iter().filter(|b| **b >= STILL).count();
+    eprintln!(
+        "okushiri-2d: built in {:.2} s: {} fluid particles (of 293 x 182 = 53,326 lattice points), {} bottom particles ({} at or above the still water), {} wall particles, initial mass {:.3} kg",
+        built.as_secs_f64(),
+        f.len(),
+        bottom.len(),
+        dry_land,
+        walls.len(),
+        run.state.total_mass()
+    );
+    assert_eq!(bottom.len(), 393 * 244);
+    let b_max = bottom.elevation.iter().cloned().fold(f64::MIN, f64::max);
+    let b_min = bottom.elevation.iter().cloned().fold(f64::MAX, f64::min);
+    assert!((b_max - 0.26035).abs() < 1e-12 && b_min.abs() < 1e-12);
+    // ≈ 90 % of the lattice is under water (9.6 % of the bed is land)
+    assert!(f.len() > 47_000 && f.len() < 49_000, "{} wet", f.len());
+    for i in 0..f.len() {
+        let x = f.x[i];
+        assert!(x[0] > 0.0 && x[0] < LX && x[1] > 0.0 && x[1] < LY);
+        let d = depth(&run, i);
+        assert!(
+            (d + f.bed[i] - STILL).abs() < 1e-3,
+            "surface {} at {x:?}",
+            d + f.bed[i]
+        );
+    }
+}
+
+#[test]
+#[ignore = "needs open boundaries (landing on main)"]
+fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
+    let scene = scene("okushiri-2d");
+    let t0 = Instant::now();
+    let mut run = build2(&scene);
+    let bed = bed_elevation_at(
+        run.state.bottom.as_ref().unwrap(),
+        &GAUGES
+            .iter()
+            .map(|g| nalgebra::SVector::<f64, 2>::from(g.1))
+            .collect::<Vec<_>>(),
+    );
+    let bed: Vec<f64> = bed.into_iter().map(|b| b.unwrap()).collect();
+    let mut leaks_max = 0usize;
+    let mut leaked_ids = std::collections::BTreeSet::new();
+    let mut series: Vec<(f64, [f64; 3])> = Vec::new();
+    let mut next_sample = 0u64;
+    let mut steps = 0u64;
+    let mut not_converged = 0u64;
+    let sample = |r: &Run<2>| -> [f64; 3] {
+        let mut eta = [0.0; 3];
+        for (k, g) in GAUGES.iter().enumerate() {
+            eta[k] = water_level(r, g.1, bed[k]);
+        }
+        eta
+    };
+    series.push((0.0, sample(&run)));
+    next_sample += 1;
+    run_to_output(&mut run, u64::MAX, |r, rep| {
+        assert!(all_finite(r));
+        steps += 1;
+        not_converged += u64::from(rep.nr_not_converged);
+        let f = &r.state.fluid;
+        let mut leaks = 0;
+        for i in 0..f.len() {
+            let x = f.x[i];
+            if x[0] > LX || x[1] < 0.0 || x[1] > LY {
+                leaks += 1;
+                leaked_ids.insert(f.id[i]);
+            }
+        }
+        leaks_max = leaks_max.max(leaks);
+        // sample at the first step at or after each k·0.05 s (dt ≈ 1 ms)
+        if r.state.time >= next_sample as f64 * GAUGE_INTERVAL - 1e-9 {
+            series.push((r.state.time, sample(r)));
+            next_sample = (r.state.time / GAUGE_INTERVAL).floor() as u64 + 1;
+        }
+    });
+    let wall = t0.elapsed();
+    assert!((run.state.time - scene.time.end).abs() < 1e-9);
+    let m = measured();
+    eprintln!(
+        "okushiri-2d: {steps} steps in {:.0} s, {} particles at the end, {} depth solves not converged, mass {:.3} kg, removed {:.3} kg ({} particles)",
+        wall.as_secs_f64(),
+        run.state.fluid.len(),
+        not_converged,
+        run.state.total_mass(),
+        run.state.ledger.removed_mass(),
+        run.state.ledger.removed_count()
+    );
+    eprintln!(
+        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct",
+        leaked_ids.len()
+    );
+    let mut failures = Vec::new();
+    for (k, (name, _)) in GAUGES.iter().enumerate() {
+        let window: Vec<(f64, f64)> = series
+            .iter()
+            .filter(|s| s.0 >= 10.0 && s.0 <= 22.0)
+            .map(|s| (s.1[k], interpolate(&m, k, s.0)))
+            .collect();
+        let rms =
+            (window.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>() / window.len() as f64).sqrt();
+        let (p_sim, t_sim) = peak(&series, k, 22.5);
+        let (p_meas, t_meas) = peak(&m, k, 22.5);
+        let rel = (p_sim - p_meas) / p_meas;
+        eprintln!(
+            "okushiri-2d {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s)",
+            100.0 * rms,
+            window.len(),
+            100.0 * p_sim,
+            100.0 * p_meas,
+            100.0 * rel,
+            t_sim - t_meas
+        );
+        if rms >= 0.008 {
+            failures.push(format!("{name}: RMS {:.3} cm ≥ 0.8 cm", 100.0 * rms));
+        }
+        if rel.abs() >= 0.4 {
+            failures.push(format!("{name}: peak off by {:+.0} %", 100.0 * rel));
+        }
+        if (t_sim - t_meas).abs() >= 1.0 {
+            failures.push(format!("{name}: peak {:+.2} s off", t_sim - t_meas));
+        }
+    }
+    assert_eq!(leaks_max, 0, "particles crossed a wall");
+    assert!(failures.is_empty(), "{}", failures.join("; "));
+}

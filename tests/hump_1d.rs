@@ -94,20 +94,34 @@ fn hump_scenes_build_with_the_guide_bed_and_initial_state() {
             spate_scene::FluidRegion::Block1d { surface, .. } => (surface[0], surface[1]),
             _ => unreachable!(),
         };
+        // the initial surface of the guide, away from the two open ends (where the kernel
+        // sum is truncated until the buffers exist)
+        let mut worst = (0.0f64, 0.0);
         for i in 0..f.len() {
             let x = f.x[i][0];
+            if !(0.5..=9.5).contains(&x) {
+                continue;
+            }
             let surface = s0 + (s1 - s0) * x / 10.0;
-            assert!(
-                (depth(&run, i) - (surface - bump(x))).abs() < 1e-12,
-                "{name}: depth {} at {x}",
-                depth(&run, i)
-            );
+            let err = (depth(&run, i) - (surface - bump(x))).abs();
+            if err > worst.0 {
+                worst = (err, x);
+            }
         }
+        // the summed depth smooths the kinks of the bed at |x − 5| = 2 a little
+        assert!(
+            worst.0 < 5e-3,
+            "{name}: initial depth off by {} m at x = {}",
+            worst.0,
+            worst.1
+        );
         let ex = exact(name);
         eprintln!(
-            "{name}: {} fluid, {} bottom particles; exact q = {} m2/s, E = {:.5} m, d_c = {:.5} m, crest depth {:.5} m, inflow depth {:.5} m, outflow depth {:.5} m",
+            "{name}: {} fluid, {} bottom particles, initial depth within {:.1e} m (worst at x = {:.3} m); exact q = {} m2/s, E = {:.5} m, d_c = {:.5} m, crest depth {:.5} m, inflow depth {:.5} m, outflow depth {:.5} m",
             f.len(),
             bottom.len(),
+            worst.0,
+            worst.1,
             ex.q(),
             ex.energy(),
             ex.critical_depth(),

@@ -1,9 +1,9 @@
-//! Prints the reference numbers of the analytic solutions (SCHEME.md §13.1, §13.2, §13.4) to
+//! Prints the reference numbers of the analytic solutions (SCHEME.md §13.1–§13.4) to
 //! full precision, for quoting in notes.
 //!
 //! `cargo run -p spate-exact --example reference_numbers`
 
-use spate_exact::{Exact2D, Ritter, Stoker, ThackerPlanar, G_SPATE};
+use spate_exact::{Exact1D, Exact2D, HumpFlow, Parabola, Ritter, Stoker, ThackerPlanar, G_SPATE};
 
 fn main() {
     let s = Stoker::new(G_SPATE, 10.0, 5.0, 1000.0).unwrap();
@@ -56,4 +56,34 @@ fn main() {
         th.volume(),
         th.depth(5000.0, 5000.0, th.period() / 3.0)
     );
+    let bump = Parabola::SWE_SPHYSICS_HUMP;
+    let bed = move |x: f64| bump.elevation(x);
+    let flows = [
+        (
+            "3c supercritical, 0.1 m at 4 m/s",
+            HumpFlow::supercritical(G_SPATE, bed, (0.0, 10.0), 0.1, 4.0),
+        ),
+        (
+            "subcritical, q = 0.18, 0.5 m downstream",
+            HumpFlow::subcritical(G_SPATE, bed, (0.0, 10.0), 0.18, 0.5),
+        ),
+        (
+            "transcritical, q = 0.18",
+            HumpFlow::transcritical(G_SPATE, bed, (0.0, 10.0), 0.18),
+        ),
+    ];
+    for (name, f) in flows {
+        let f = f.unwrap();
+        println!("Hump {name}:");
+        println!(
+            "  E = {:.6} m, d_c = {:.6} m; depth at x = 0 / 5 / 10: {:.6} / {:.6} / {:.6} m; crest surface {:.6} m, crest velocity {:.6} m/s",
+            f.energy(),
+            f.critical_depth(),
+            f.depth(0.0, 0.0),
+            f.depth(5.0, 0.0),
+            f.depth(10.0, 0.0),
+            f.surface(5.0, 0.0),
+            f.velocity(5.0, 0.0)
+        );
+    }
 }

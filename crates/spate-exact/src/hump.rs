@@ -482,10 +482,10 @@ mod tests {
             assert!(d < f.critical_depth(), "x = {x}: d = {d}");
             assert!(f.froude(x) > 1.0);
         }
-        // the water thins over the bump (supercritical: surface rises, depth falls)
+        // supercritical: the water thickens over the bump (the subcritical root would thin)
         let (d4, _) = f.state(4.0).unwrap();
         let (d5, _) = f.state(5.0).unwrap();
-        assert!(d5 < d4 && d4 < 0.1);
+        assert!(d5 > d4 && d4 > 0.1);
         // the other root of the same head at the crest is deep (≈ 0.70 m): far from ours
         let other = solve_branch(G, 0.4, f.energy() - 0.2, f.critical_depth(), 1.0, false);
         assert!(other > 0.6, "{other}");
@@ -503,8 +503,9 @@ mod tests {
             assert!(f.state(x).unwrap().0 > f.critical_depth());
             assert!(f.froude(x) < 1.0);
         }
-        // subcritical: the surface dips over the bump
+        // subcritical: the water thins and the surface dips over the bump
         let (dc, _) = f.state(5.0).unwrap();
+        assert!(dc < f.state(4.0).unwrap().0);
         assert!(f.surface(5.0, 0.0) < f.surface(0.0, 0.0));
         assert!(dc > 0.25 && dc < 0.3, "crest depth {dc}");
         // without a bump upstream and downstream depths are equal
@@ -535,8 +536,8 @@ mod tests {
         assert!(a > dc && b < dc && (a - b) < 1e-4);
         let (up, _) = f.state(0.0).unwrap();
         let (down, _) = f.state(10.0).unwrap();
-        assert!(up > 0.39 && up < 0.41, "upstream {up}");
-        assert!(down > 0.06 && down < 0.075, "downstream {down}");
+        assert!(close(up, 0.41374, 5e-5), "upstream {up}");
+        assert!(close(down, 0.068185, 5e-6), "downstream {down}");
     }
 
     #[test]

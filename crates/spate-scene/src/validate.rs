@@ -370,7 +370,7 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             BoundaryValues::Steady { depth, velocity } => {
                 c.positive(format!("{f}.values.steady.depth"), *depth);
                 c.finite(format!("{f}.values.steady.velocity"), *velocity);
-                if b.flow() == FlowKind::Inflow && !(*velocity > 0.0) {
+                if b.flow() == FlowKind::Inflow && (velocity.is_nan() || *velocity <= 0.0) {
                     c.fail(
                         format!("{f}.values.steady.velocity"),
                         velocity,

@@ -267,12 +267,12 @@ impl<const D: usize> OpenBoundaries<D> {
         let n_buf = self.buffer.len();
         let mut keep_buf = vec![true; n_buf];
         let mut spawned: Vec<(u32, Vector<D>, Vector<D>, f64)> = Vec::new();
-        for k in 0..n_buf {
+        for (k, keep) in keep_buf.iter_mut().enumerate() {
             let bi = self.buffer.boundary[k];
             let bd = &self.boundaries[bi as usize];
             let x = self.buffer.x[k];
             if bd.xi(&x) > 0.0 && bd.beside(&x) {
-                keep_buf[k] = false;
+                *keep = false;
                 let rho = self.buffer.rho[k];
                 let m = self.buffer.mass[k];
                 fluid.push_particle(

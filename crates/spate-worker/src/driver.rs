@@ -812,10 +812,21 @@ impl<'a, const D: usize> Driver<'a, D> {
             .map(|b| b.as_secs_f64() - self.spec.started.elapsed().as_secs_f64())
             .unwrap_or(f64::NAN);
         let mass = state.total_mass();
+        // mass through open boundaries (0 without them): M = M0 + entered − left − removed
+        let (entered_mass, left_mass) = state
+            .open
+            .as_ref()
+            .map_or((0.0, 0.0), |o| (o.entered.0, o.left.0));
+        let flows = if state.open.is_some() {
+            format!(", open boundaries: {entered_mass:.4e} kg in, {left_mass:.4e} kg out")
+        } else {
+            String::new()
+        };
         info!(target: EV, event = "progress", step = state.step, time = state.time, end_time, dt,
             particles = particles as u64, mass, removed_mass = state.ledger.removed_mass(),
+            entered_mass, left_mass,
             rate, steps_per_s = dsteps as f64 / wall, eta_s, budget_left_s,
-            "step {} t = {:.4} / {end_time} s ({:.1} %), dt = {dt:.3e} s, {particles} particles, {:.3e} particle-steps/s, ETA {}",
+            "step {} t = {:.4} / {end_time} s ({:.1} %), dt = {dt:.3e} s, {particles} particles, {:.3e} particle-steps/s, ETA {}{flows}",
             state.step, state.time, 100.0 * state.time / end_time, rate,
             if eta_s.is_finite() { spate_jobs::format_duration(eta_s.round() as u64) } else { "?".into() });
         if let Some(job) = &self.spec.job {

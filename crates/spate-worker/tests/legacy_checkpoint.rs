@@ -3,7 +3,7 @@
 //! finished itself.
 //!
 //! `tests/fixtures/state-0.1.0/` holds a small 1-D scene (sloping bed, friction, MUSCL, closed
-//! ends) and two checkpoints that `spate 0.1.0 run scene.json --checkpoint-every-sim 0.5` wrote
+//! ends), the frames (`output/`) and two checkpoints that `spate 0.1.0 run scene.json --checkpoint-every-sim 0.5` wrote
 //! of it: step 36 (mid-run) and step 71 (the end). Never regenerate them: they stand for files
 //! users already have.
 
@@ -51,6 +51,16 @@ fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
         dir.join("checkpoints/ckpt-000000000036.spck"),
     )
     .expect("copy");
+    // the frames 0.1.0 had written: the resume cuts back those after the checkpoint and
+    // writes them again, byte for byte
+    std::fs::create_dir_all(dir.join("output")).expect("mkdir");
+    let frames = fixture().join("output");
+    for e in std::fs::read_dir(&frames)
+        .expect("fixture frames")
+        .flatten()
+    {
+        std::fs::copy(e.path(), dir.join("output").join(e.file_name())).expect("copy frame");
+    }
     let mut c = Command::new(worker());
     c.arg("--scene")
         .arg(fixture().join("scene.json"))
@@ -64,6 +74,15 @@ fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
         .unwrap_or_else(|e| panic!("{e}"))
         .value;
     assert_eq!(got.step, 71);
+    for e in std::fs::read_dir(&frames)
+        .expect("fixture frames")
+        .flatten()
+    {
+        let name = e.file_name();
+        let new = std::fs::read(dir.join("output").join(&name)).expect("resumed frame");
+        let old = std::fs::read(e.path()).expect("fixture frame");
+        assert!(new == old, "{name:?} differs from the one 0.1.0 wrote");
+    }
     assert!(
         got == want,
         "the resumed run must end exactly where 0.1.0 ended (time {} vs {})",

@@ -281,3 +281,232 @@ fn bad_plot_inputs_are_errors() {
     .unwrap_err();
     assert!(err.to_string().contains("b.png"), "{err}");
 }
+
+// ---------------------------------------------------------------------------------------
+// Plots checked by their pixels: the PNGs are decoded and the colours a reader relies on
+// (the curves, the water, the dry ground, the colour bar) are looked for where they belong.
+
+/// A decoded RGB image.
+struct Img {
+    w: usize,
+    h: usize,
+    px: Vec<[u8; 3]>,
+}
+
+impl Img {
+    fn open(path: &Path) -> Img {
+        let file = std::fs::File::open(path).unwrap();
+        let mut reader = png::Decoder::new(file).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let step = match info.color_type {
+            png::ColorType::Rgb => 3,
+            png::ColorType::Rgba => 4,
+            c => panic!("{}: unexpected colour type {c:?}", path.display()),
+        };
+        assert_eq!(info.bit_depth, png::BitDepth::Eight);
+        let px = buf[..info.buffer_size()]
+            .chunks(step)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        Img {
+            w: info.width as usize,
+            h: info.height as usize,
+            px,
+        }
+    }
+    fn at(&self, x: usize, y: usize) -> [u8; 3] {
+        self.px[y * self.w + x]
+    }
+    /// Pixels within `tol` (per channel) of `c` in columns `xs` and rows `ys`.
+    fn count(
+        &self,
+        xs: std::ops::Range<usize>,
+        ys: std::ops::Range<usize>,
+        c: [u8; 3],
+        tol: u8,
+    ) -> usize {
+        let near = |p: [u8; 3]| (0..3).all(|k| p[k].abs_diff(c[k]) <= tol);
+        ys.flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| near(self.at(x, y)))
+            .count()
+    }
+    /// Mean column of the pixels near `c` in columns `xs` and rows `ys` (None if none).
+    fn mean_x(
+        &self,
+        xs: std::ops::Range<usize>,
+        ys: std::ops::Range<usize>,
+        c: [u8; 3],
+        tol: u8,
+    ) -> Option<f64> {
+        let near = |p: [u8; 3]| (0..3).all(|k| p[k].abs_diff(c[k]) <= tol);
+        let (mut n, mut s) = (0usize, 0usize);
+        for y in ys {
+            for x in xs.clone() {
+                if near(self.at(x, y)) {
+                    n += 1;
+                    s += x;
+                }
+            }
+        }
+        (n > 0).then(|| s as f64 / n as f64)
+    }
+}
+
+const SPH_SURFACE: [u8; 3] = [31, 119, 180];
+const SPH_VELOCITY: [u8; 3] = [214, 39, 40];
+const BED_BROWN: [u8; 3] = [140, 90, 40];
+const BLACK: [u8; 3] = [0, 0, 0];
+const DRY: [u8; 3] = [200, 200, 200];
+const VIRIDIS_LOW: [u8; 3] = [68, 1, 84];
+const VIRIDIS_HIGH: [u8; 3] = [253, 231, 37];
+
+fn ritter_frame() -> Frame {
+    let n = 400;
+    let x: Vec<f64> = (0..n).map(|i| -20.0 + 50.0 * i as f64 / n as f64).collect();
+    let d: Vec<f64> = x
+        .iter()
+        .map(|&x| (ritter(x + 0.3, 1.0).0 * 0.98).max(0.0))
+        .collect();
+    let u: Vec<f64> = x.iter().map(|&x| ritter(x + 0.3, 1.0).1 * 0.97).collect();
+    Frame::new(1, 1.0)
+        .with("x", x)
+        .with("u", u)
+        .with("depth", d)
+        .with("elevation", vec![0.0; n])
+}
+
+#[test]
+fn profile_pixels_show_the_sph_and_exact_curves_in_their_panels() {
+    let (_t, dir) = out_dir();
+    let frame = ritter_frame();
+    let ex: Vec<f64> = (0..=1000)
+        .map(|i| -20.0 + 50.0 * i as f64 / 1000.0)
+        .collect();
+    let with = ProfileOptions {
+        title: "Dry dam break (Ritter)".into(),
+        exact_surface: Some(ex.iter().map(|&x| (x, ritter(x, 1.0).0)).collect()),
+        exact_velocity: Some(ex.iter().map(|&x| (x, ritter(x, 1.0).1)).collect()),
+        exact_label: Some("exact (Ritter)".into()),
+        ..Default::default()
+    };
+    let without = ProfileOptions {
+        title: "Dry dam break (Ritter)".into(),
+        ..Default::default()
+    };
+    let (pa, pb) = (
+        dir.join("pixels_profile_exact.png"),
+        dir.join("pixels_profile_plain.png"),
+    );
+    plot_profile_1d(&pa, &frame, &with).unwrap();
+    plot_profile_1d(&pb, &frame, &without).unwrap();
+    let (a, b) = (Img::open(&pa), Img::open(&pb));
+    assert_eq!((a.w, a.h), (1200, 800));
+    let (top, bottom) = (0..a.h / 2, a.h / 2..a.h);
+    // SPH surface dots (blue) in the upper panel only, velocity dots (red) in the lower.
+    assert!(a.count(0..a.w, top.clone(), SPH_SURFACE, 2) > 2000, "surface dots");
+    assert!(a.count(0..a.w, bottom.clone(), SPH_SURFACE, 2) < 100);
+    assert!(a.count(0..a.w, bottom.clone(), SPH_VELOCITY, 2) > 2000, "velocity dots");
+    assert!(a.count(0..a.w, top.clone(), SPH_VELOCITY, 2) < 100);
+    // The bed line (brown) in the upper panel.
+    assert!(a.count(0..a.w, top.clone(), BED_BROWN, 2) > 500, "bed line");
+    // The exact curves (black lines) add many black pixels to both panels.
+    for rows in [top, bottom] {
+        let (ka, kb) = (
+            a.count(0..a.w, rows.clone(), BLACK, 40),
+            b.count(0..b.w, rows.clone(), BLACK, 40),
+        );
+        assert!(ka > kb + 1500, "exact curve: {ka} black pixels with, {kb} without");
+    }
+}
+
+/// A 2-D frame: a wet strip (x < 10 m, depth `d`) and a dry one (x ≥ 10 m).
+fn half_wet_frame(t: f64, d: f64) -> Frame {
+    let (mut x, mut y, mut depth) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..40 {
+        for j in 0..20 {
+            x.push(i as f64 * 0.5);
+            y.push(j as f64 * 0.5);
+            depth.push(if i < 20 { d } else { 0.0 });
+        }
+    }
+    Frame::new(2, t)
+        .with("x", x)
+        .with("y", y)
+        .with("depth", depth)
+}
+
+#[test]
+fn depth_map_pixels_wet_where_water_dry_where_not_and_a_fixed_colour_bar() {
+    let (_t, dir) = out_dir();
+    let opts = MapOptions {
+        title: "half wet".into(),
+        range: Some((0.0, 2.0)),
+        ..Default::default()
+    };
+    // At the top of the scale the water is yellow; at a quarter of it, dark blue-green.
+    let (pa, pb) = (dir.join("pixels_map_a.png"), dir.join("pixels_map_b.png"));
+    plot_depth_map(&pa, &half_wet_frame(0.0, 2.0), &opts).unwrap();
+    plot_depth_map(&pb, &half_wet_frame(7.5, 0.5), &opts).unwrap();
+    let (a, b) = (Img::open(&pa), Img::open(&pb));
+    let bar_x = a.w - 150; // the colour bar strip (see map_layout)
+    let rows = 60..a.h - 60;
+    let wet_a = a.count(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3);
+    let dry_a = a.count(0..bar_x, rows.clone(), DRY, 0);
+    assert!(wet_a > 20_000 && dry_a > 20_000, "wet {wet_a}, dry {dry_a} px");
+    let (xw, xd) = (
+        a.mean_x(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3).unwrap(),
+        a.mean_x(0..bar_x, rows.clone(), DRY, 0).unwrap(),
+    );
+    assert!(xw < xd, "water (x < 10 m) drawn left of the dry ground: {xw} vs {xd}");
+    // Depth 0.5 of a 0..2 scale is not the top colour, and the map holds no yellow.
+    assert!(b.count(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3) < 50);
+    let quarter = [59, 82, 139]; // viridis(0.25)
+    assert!(b.count(0..bar_x, rows.clone(), quarter, 3) > 20_000, "0.5 m of 2 m");
+    // The colour bar shows both ends of the scale and is the same picture in both frames
+    // (same range → frames can be compared); the titles (with the time) differ.
+    assert!(a.count(bar_x..a.w, rows.clone(), VIRIDIS_LOW, 3) > 50);
+    assert!(a.count(bar_x..a.w, rows.clone(), VIRIDIS_HIGH, 3) > 50);
+    let strip = |m: &Img| -> Vec<[u8; 3]> {
+        (50..m.h)
+            .flat_map(|y| (bar_x..m.w).map(move |x| (x, y)))
+            .map(|(x, y)| m.at(x, y))
+            .collect()
+    };
+    assert!(strip(&a) == strip(&b), "colour bar differs between frames");
+    let title = |m: &Img| -> Vec<[u8; 3]> {
+        (0..40)
+            .flat_map(|y| (0..m.w).map(move |x| (x, y)))
+            .map(|(x, y)| m.at(x, y))
+            .collect()
+    };
+    assert!(title(&a) != title(&b), "the title shows the time");
+}
+
+#[test]
+fn gauge_plot_pixels_show_a_line_in_every_panel() {
+    let (_t, dir) = out_dir();
+    let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.1).collect();
+    let panels: Vec<GaugePanel> = (0..3)
+        .map(|g| GaugePanel {
+            name: format!("G{}", g + 1),
+            simulated: t.iter().map(|&t| (t, (t + g as f64).sin())).collect(),
+            measured: None,
+        })
+        .collect();
+    let p = dir.join("pixels_gauges.png");
+    let opts = GaugePlotOptions {
+        title: "gauges".into(),
+        y_label: "surface elevation b + d (m)".into(),
+        ..Default::default()
+    };
+    plot_gauges(&p, &panels, &opts).unwrap();
+    let m = Img::open(&p);
+    let title = 40;
+    let ph = (m.h - title) / 3;
+    for k in 0..3 {
+        let rows = title + k * ph..title + (k + 1) * ph;
+        let n = m.count(0..m.w, rows, SPH_SURFACE, 2);
+        assert!(n > 1500, "panel {k}: {n} px of the simulated line");
+    }
+}

@@ -19,19 +19,35 @@
 //!
 //! ## Gauge sampling
 //!
-//! A gauge row is written at every frame (output time) and after every step whose time
-//! reaches or passes the next multiple `k·gauge_interval` (the row carries the step's
-//! time, which may lie a fraction of a step past `k·gauge_interval`; no interpolation in
-//! time). After a row, the next gauge time is the first multiple of the interval beyond
-//! the row's time, so a long step that passes several multiples gives one row. The rows
-//! depend only on the sequence of step times, so they are the same after a resume: the
-//! file is cut back to the rows at or before the checkpoint's time and the next gauge time
-//! is derived from that time.
+//! Gauge rows sit exactly at the gauge times `t_k = k·gauge_interval` (`k` an integer,
+//! `t_k` computed as `k as f64 * interval`, never accumulated), `k = 0, 1, …` while
+//! `t_k` ≤ the end time. The solver does not cut its steps at gauge times, so the row at
+//! `t_k` is the linear interpolation in time between the samples of the two states around
+//! it: the state after the last step with `t_a < t_k` and the first with `t_b ≥ t_k`,
+//! `f(t_k) = f_a + (t_k − t_a)/(t_b − t_a)·(f_b − f_a)`, each of depth, surface, u and v
+//! separately. When `t_b = t_k` (a step that lands on it, as every step that ends at a frame
+//! time does) the row is the sample of that state exactly. A step that passes several gauge
+//! times gives one row for each, all interpolated between the same two samples.
+//!
+//! The state after every step is therefore sampled (O(particles × gauges), a small fraction
+//! of a step) and the latest sample kept. Nothing else needs to be persisted: the
+//! checkpoint's state *is* the state before the next gauge time, so on resume its sample is
+//! recomputed from the loaded state — the same function of the same bits — the gauge file is
+//! cut back to the rows at or before the checkpoint's time, and the rows continue with the
+//! first `t_k` after it. A resumed run ends with the same rows and bytes as a run never
+//! stopped.
 //!
 //! Values at a gauge are Shepard sums over the fluid particles that reach it (each with its
 //! own smoothing length, support 2h): `f = Σ V_j f_j W(r_j, h_j) / Σ V_j W(r_j, h_j)` with
 //! `V = m/ρ` for depth, surface b + d, u and v. A gauge that no particle reaches is dry:
 //! depth 0, velocity 0, surface = the bed elevation there.
+//!
+//! ## Colour scale of the depth maps
+//!
+//! The 2-D depth maps of a run share one colour scale: from 0 to the largest depth of the
+//! scene's initial state, rounded up to 1, 2, 2.5 or 5 × 10ⁿ m (see [`depth_scale`]). It is
+//! computed from the initial state the scene builds, so it is the same in every attempt of a
+//! run; depths above it are drawn in the top colour.
 
 use std::path::{Path, PathBuf};
 
@@ -69,10 +85,11 @@ struct Gauges {
     bed: Vec<f64>,
     interval: f64,
     rho_w: f64,
-    /// Index `k` of the next gauge time `k·interval`.
+    /// Index `k` of the next gauge time `k·interval` to write.
     next_k: u64,
-    /// Time of the last row written by this attempt.
-    last: Option<f64>,
+    /// Time and gauge samples of the latest state seen (the state before the next gauge
+    /// time once a step passes it).
+    prev: (f64, Vec<GaugeSample>),
 }
 
 /// The 1-D dam-break exact solution drawn over the profile plots.
@@ -96,20 +113,92 @@ pub struct Outputs {
     gauges: Option<Gauges>,
     plots: bool,
     overlay: Option<Overlay>,
+    /// Colour scale of the 2-D depth maps, the same for every frame of the run.
+    depth_range: (f64, f64),
     /// Frames written so far (the next frame's index).
     next_frame: u64,
 }
 
-/// The smallest `k ≥ 1` with `k·interval > t`.
-fn next_gauge_k(t: f64, interval: f64) -> u64 {
-    let mut k = ((t / interval).floor().max(0.0) as u64).saturating_add(1);
-    while (k as f64) * interval <= t {
-        k += 1;
-    }
-    while k > 1 && ((k - 1) as f64) * interval > t {
+/// The gauge time `t_k = k·interval` (from the integer `k`, never accumulated).
+fn gauge_time(k: u64, interval: f64) -> f64 {
+    k as f64 * interval
+}
+
+/// The smallest `k` with `gauge_time(k) > t` (`strict`) or `≥ t`.
+fn first_gauge_k(t: f64, interval: f64, strict: bool) -> u64 {
+    let after = |k: u64| {
+        let tk = gauge_time(k, interval);
+        if strict {
+            tk > t
+        } else {
+            tk >= t
+        }
+    };
+    let mut k = (t / interval).floor().max(0.0) as u64;
+    while k > 0 && after(k - 1) {
         k -= 1;
     }
+    while !after(k) {
+        k += 1;
+    }
     k
+}
+
+/// The gauge values at `t` between the samples `a` (at `ta`) and `b` (at `tb`), with
+/// `ta < t ≤ tb`: linear in time, and `b` itself (same bits) when `t = tb`.
+fn interpolate(
+    (ta, a): (f64, &[GaugeSample]),
+    (tb, b): (f64, &[GaugeSample]),
+    t: f64,
+) -> Vec<GaugeSample> {
+    if t >= tb || tb <= ta {
+        return b.to_vec();
+    }
+    if t <= ta {
+        return a.to_vec();
+    }
+    let w = (t - ta) / (tb - ta);
+    let lerp = |x: f64, y: f64| x + w * (y - x);
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| GaugeSample {
+            depth: lerp(a.depth, b.depth),
+            surface: lerp(a.surface, b.surface),
+            u: lerp(a.u, b.u),
+            v: lerp(a.v, b.v),
+        })
+        .collect()
+}
+
+/// The colour scale of a run's 2-D depth maps: `(0, top)` with `top` the largest depth of
+/// `initial` (the scene's initial state) rounded up to 1, 2, 2.5 or 5 × 10ⁿ m (or down, by
+/// under 1 %); `(0, 1)` for a state without water.
+pub fn depth_scale<const D: usize>(initial: &State<D>, rho_w: f64) -> (f64, f64) {
+    let max = initial
+        .fluid
+        .rho
+        .iter()
+        .map(|r| r / rho_w)
+        .filter(|d| d.is_finite())
+        .fold(0.0_f64, f64::max);
+    (0.0, nice_ceil(max))
+}
+
+/// The smallest of 1, 2, 2.5, 5 × 10ⁿ at or above `x`, or within 1 % below it (the depth
+/// solve's tolerance makes a 0.1 m block 0.1003 m deep; its scale should end at 0.1 m, and
+/// clipping by under 1 % is invisible); 1 for `x ≤ 0` or non-finite.
+fn nice_ceil(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return 1.0;
+    }
+    let e = (x * 0.99).log10().floor();
+    let p = 10f64.powi(e as i32);
+    for m in [1.0, 2.0, 2.5, 5.0, 10.0] {
+        if m * p >= x * 0.99 {
+            return m * p;
+        }
+    }
+    10.0 * p
 }
 
 fn point<const D: usize>(p: &Vector<D>) -> [f64; 2] {
@@ -129,13 +218,17 @@ impl Outputs {
     /// Opens the outputs the scene switches on in `dir` (the run's `output/` folder) so that
     /// the next frame gets index `next_frame` (0 for a new run; `state.next_output` of the
     /// checkpoint on resume). `state` is the state the attempt starts from (the bed at the
-    /// gauges and the bottom particles are taken from it). Files a crashed attempt wrote past
-    /// the checkpoint are dropped.
+    /// gauges and the bottom particles are taken from it; a new run writes its gauge row at
+    /// t = 0 here). `depth_range` is the colour scale of the 2-D depth maps: pass
+    /// [`depth_scale`] of the scene's initial state (the one a new run starts from, rebuilt
+    /// on resume), so that it is the same in every frame and attempt of the run. Files a
+    /// crashed attempt wrote past the checkpoint are dropped.
     pub fn open<const D: usize>(
         scene: &Scene,
         dir: impl AsRef<Path>,
         next_frame: u64,
         state: &State<D>,
+        depth_range: (f64, f64),
     ) -> Result<Outputs> {
         let dir = dir.as_ref().to_path_buf();
         let o = &scene.output;
@@ -222,15 +315,21 @@ impl Outputs {
                 None => vec![state.flat_elevation; list.len()],
             };
             let interval = o.gauge_interval.unwrap_or(scene.time.output_interval);
-            Some(Gauges {
+            let points: Vec<[f64; 2]> = list.iter().map(|g| [g.x, g.y]).collect();
+            let now = sample_gauges(state, rho_w, &points, &bed);
+            let mut g = Gauges {
                 writer,
-                points: list.iter().map(|g| [g.x, g.y]).collect(),
+                points,
                 bed,
                 interval,
                 rho_w,
-                next_k: next_gauge_k(state.time, interval),
-                last: None,
-            })
+                // A new run writes the row at t_0 = 0 from its first state; a resumed one
+                // has the rows up to the checkpoint's time on disk.
+                next_k: first_gauge_k(state.time, interval, next_frame != 0),
+                prev: (state.time, now.clone()),
+            };
+            g.rows_until((state.time, now))?;
+            Some(g)
         };
         let plots = o.plots;
         if plots {
@@ -252,12 +351,13 @@ impl Outputs {
             gauges,
             plots,
             overlay,
+            depth_range,
             next_frame,
         })
     }
 
     /// Writes frame number `next_frame` (the frame of `state`, from
-    /// [`crate::frames::frame_of`]) to every output switched on, and a gauge row at its time.
+    /// [`crate::frames::frame_of`]) to every output switched on.
     /// `dt` is the time step written to `DT` next to the PART file.
     pub fn write_frame<const D: usize>(
         &mut self,
@@ -295,7 +395,6 @@ impl Outputs {
         if let Some(p) = self.part.as_mut() {
             p.write(frame, dt)?;
         }
-        self.sample(state)?;
         if self.plots {
             let (path, drawn) = if self.dim == 1 {
                 let path = self.dir.join(PLOT_DIR).join(format!("profile_{k:06}.png"));
@@ -318,6 +417,7 @@ impl Outputs {
                 let path = self.dir.join(PLOT_DIR).join(format!("depth_{k:06}.png"));
                 let opts = MapOptions {
                     title: self.title.clone(),
+                    range: Some(self.depth_range),
                     ..MapOptions::default()
                 };
                 let r = plot_depth_map(&path, frame, &opts);
@@ -329,32 +429,14 @@ impl Outputs {
         Ok(())
     }
 
-    /// Call after every step: writes a gauge row when the step's time reached the next
-    /// gauge time (see the module docs). Does nothing without gauges.
+    /// Call after every step: samples the gauges in `state` and writes the rows of the
+    /// gauge times the step reached (see the module docs). Does nothing without gauges.
     pub fn after_step<const D: usize>(&mut self, state: &State<D>) -> Result<()> {
-        match &self.gauges {
-            Some(g) if state.time >= g.next_k as f64 * g.interval => self.sample(state),
-            _ => Ok(()),
-        }
-    }
-
-    /// Writes a gauge row at `state.time` unless this attempt already wrote one then.
-    fn sample<const D: usize>(&mut self, state: &State<D>) -> Result<()> {
         let Some(g) = self.gauges.as_mut() else {
             return Ok(());
         };
-        if g.last.is_some_and(|l| l >= state.time) {
-            return Ok(());
-        }
-        let samples = sample_gauges(state, g.rho_w, &g.points, &g.bed);
-        g.writer.write(state.time, &samples)?;
-        // Each row is made durable at once: a checkpoint may be saved by another thread (the
-        // fast stop answers a signal from the state before the step in progress and ends the
-        // process), and a row still buffered then would be missing after the resume.
-        g.writer.sync()?;
-        g.last = Some(state.time);
-        g.next_k = next_gauge_k(state.time, g.interval);
-        Ok(())
+        let now = sample_gauges(state, g.rho_w, &g.points, &g.bed);
+        g.rows_until((state.time, now))
     }
 
     /// Flushes and fsyncs the gauge file. Call before every checkpoint is saved, so that the
@@ -393,6 +475,33 @@ impl Outputs {
         };
         let r = plot_gauges(&path, &panels, &opts);
         plot_result(&path, r)
+    }
+}
+
+impl Gauges {
+    /// Writes the rows of the gauge times up to `now.0` (interpolated between the previous
+    /// sample and `now`) and keeps `now` as the previous sample.
+    fn rows_until(&mut self, now: (f64, Vec<GaugeSample>)) -> Result<()> {
+        let mut wrote = false;
+        loop {
+            let tk = gauge_time(self.next_k, self.interval);
+            if tk > now.0 {
+                break;
+            }
+            let row = interpolate((self.prev.0, &self.prev.1), (now.0, &now.1), tk);
+            self.writer.write(tk, &row)?;
+            self.next_k += 1;
+            wrote = true;
+        }
+        if wrote {
+            // Rows are made durable at once: a checkpoint may be saved by another thread
+            // (the fast stop answers a signal from the state before the step in progress
+            // and ends the process), and a row still buffered then would be missing after
+            // the resume.
+            self.writer.sync()?;
+        }
+        self.prev = now;
+        Ok(())
     }
 }
 
@@ -530,15 +639,71 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gauge_times_follow_the_step_times_only() {
-        assert_eq!(next_gauge_k(0.0, 0.1), 1);
-        assert_eq!(next_gauge_k(0.1, 0.1), 2);
-        assert_eq!(next_gauge_k(0.3, 0.1), 3); // 3·0.1 = 0.30000000000000004 > 0.3
-        assert_eq!(next_gauge_k(0.35, 0.1), 4);
-        for t in [0.0, 0.05, 0.2, 0.7, 1.0, 3.3] {
-            let k = next_gauge_k(t, 0.1);
-            assert!(k as f64 * 0.1 > t && ((k - 1) as f64 * 0.1 <= t || k == 1));
+    fn gauge_times_come_from_the_integer_schedule() {
+        assert_eq!(first_gauge_k(0.0, 0.1, false), 0);
+        assert_eq!(first_gauge_k(0.0, 0.1, true), 1);
+        assert_eq!(first_gauge_k(0.1, 0.1, true), 2);
+        assert_eq!(first_gauge_k(0.1, 0.1, false), 1);
+        // 3·0.1 = 0.30000000000000004 > 0.3
+        assert_eq!(first_gauge_k(0.3, 0.1, true), 3);
+        assert_eq!(first_gauge_k(0.35, 0.1, true), 4);
+        for t in [0.0, 0.05, 0.2, 0.3, 0.7, 1.0, 3.3] {
+            for strict in [false, true] {
+                let k = first_gauge_k(t, 0.1, strict);
+                let tk = gauge_time(k, 0.1);
+                assert!(if strict { tk > t } else { tk >= t });
+                if k > 0 {
+                    let tp = gauge_time(k - 1, 0.1);
+                    assert!(if strict { tp <= t } else { tp < t }, "{t} {strict} {k}");
+                }
+            }
         }
+        // no drift: the 1000th time is 1000·0.1, not a sum of 1000 increments
+        assert_eq!(gauge_time(1000, 0.1), 100.0);
+    }
+
+    fn s(depth: f64, surface: f64, u: f64, v: f64) -> GaugeSample {
+        GaugeSample {
+            depth,
+            surface,
+            u,
+            v,
+        }
+    }
+
+    #[test]
+    fn gauge_rows_are_linear_between_the_steps_around_them() {
+        let a = [s(1.0, 1.5, -2.0, 0.0), s(0.0, 0.3, 0.0, 0.0)];
+        let b = [s(2.0, 2.5, 2.0, 1.0), s(0.0, 0.3, 0.0, 0.0)];
+        let r = interpolate((1.0, &a), (1.4, &b), 1.1);
+        assert!((r[0].depth - 1.25).abs() < 1e-15, "{r:?}");
+        assert!((r[0].surface - 1.75).abs() < 1e-15);
+        assert!((r[0].u - -1.0).abs() < 1e-15);
+        assert!((r[0].v - 0.25).abs() < 1e-15);
+        // a dry gauge stays exactly dry at its bed
+        assert_eq!(r[1], s(0.0, 0.3, 0.0, 0.0));
+        // at the later step's time: that sample, same bits
+        let b2 = [s(0.1 + 0.2, 1.0 / 3.0, 1e-300, -0.0), b[1]];
+        assert_eq!(interpolate((1.0, &a), (1.4, &b2), 1.4), b2.to_vec());
+    }
+
+    #[test]
+    fn depth_scale_is_rounded_up_to_a_readable_number() {
+        assert_eq!(nice_ceil(10.0), 10.0);
+        assert_eq!(nice_ceil(0.1), 0.1);
+        assert_eq!(nice_ceil(0.1000000000000001), 0.1);
+        assert_eq!(nice_ceil(0.1005), 0.1);
+        assert_eq!(nice_ceil(0.102), 0.2);
+        assert_eq!(nice_ceil(0.0999), 0.1);
+        assert_eq!(nice_ceil(1.3), 2.0);
+        assert_eq!(nice_ceil(2.5), 2.5);
+        assert_eq!(nice_ceil(1000.0), 1000.0);
+        assert!((nice_ceil(0.003) - 0.005).abs() < 1e-15);
+        assert_eq!(nice_ceil(2.2), 2.5);
+        assert_eq!(nice_ceil(3.0), 5.0);
+        assert_eq!(nice_ceil(7.0), 10.0);
+        assert_eq!(nice_ceil(0.0), 1.0);
+        assert_eq!(nice_ceil(f64::NAN), 1.0);
     }
 
     #[test]

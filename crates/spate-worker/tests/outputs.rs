@@ -150,46 +150,58 @@ fn every_output_is_written_and_readable() {
         assert_eq!(t, e.time);
     }
 
-    // Gauges: a row at every frame time and one after each step that crosses k * 0.02 s.
+    // Gauges: a row at exactly t_k = k·0.02 s for every t_k up to the end (0.2 s), nothing
+    // else; the steps are not cut at those times, so the rows are interpolated between the
+    // steps around them, except at frame times (0, 0.1, 0.2 s), where a step ends exactly.
     let gs = read_gauges(out.join("gauges.csv")).expect("gauges.csv");
     assert_eq!(gs.names, ["centre", "edge", "dry"]);
-    assert!(
-        gs.times.windows(2).all(|w| w[0] < w[1]),
-        "gauge times increase"
-    );
-    for e in &index {
-        assert!(
-            gs.times.contains(&e.time),
-            "gauge row at frame time {}",
-            e.time
-        );
-    }
     let interval = 0.02;
-    let dt_max = 0.01;
-    for k in 1..=10u32 {
-        let tk = k as f64 * interval;
-        assert!(
-            gs.times
-                .iter()
-                .any(|&t| t >= tk - 1e-12 && t <= tk + dt_max + 1e-12),
-            "a gauge row just after t = {tk}: {:?}",
-            gs.times
+    let want_t: Vec<f64> = (0..=10u32).map(|k| k as f64 * interval).collect();
+    assert_eq!(gs.times, want_t, "gauge rows at k·0.02 s exactly");
+    // At a frame time the row is the Shepard sum over that frame's particles.
+    let points = [[0.5, 0.5], [1.0, 0.5], [1.8, 1.3]];
+    let mut checked = 0;
+    for e in &index {
+        let Some(row) = gs.times.iter().position(|&t| t == e.time) else {
+            continue;
+        };
+        let fr = spate_output::read_frame(out.join(&e.path)).expect("frame");
+        let col = |c: &str| fr.column(c).expect("column").to_vec();
+        let (x, y, h, m, d, u) = (
+            col("x"),
+            col("y"),
+            col("h"),
+            col("mass"),
+            col("depth"),
+            col("u"),
         );
+        for (g, p) in points.iter().enumerate() {
+            let (mut s0, mut sd, mut su) = (0.0, 0.0, 0.0);
+            for i in 0..x.len() {
+                let r = ((x[i] - p[0]).powi(2) + (y[i] - p[1]).powi(2)).sqrt();
+                if r < 2.0 * h[i] && d[i] > 0.0 {
+                    let vw = m[i] / (d[i] * 1000.0) * spate_sph::kernel::w::<2>(r, h[i]);
+                    s0 += vw;
+                    sd += vw * d[i];
+                    su += vw * u[i];
+                }
+            }
+            let s = gs.samples[row][g];
+            if s0 > 0.0 {
+                assert!(
+                    (s.depth - sd / s0).abs() <= 1e-12 && (s.u - su / s0).abs() <= 1e-12,
+                    "gauge {g} at frame time {}: {s:?} vs depth {} u {}",
+                    e.time,
+                    sd / s0,
+                    su / s0
+                );
+            } else {
+                assert_eq!(s.depth, 0.0);
+            }
+        }
+        checked += 1;
     }
-    let frame_times: Vec<f64> = index.iter().map(|e| e.time).collect();
-    for k in 0..10u32 {
-        let (lo, hi) = (k as f64 * interval, (k + 1) as f64 * interval);
-        let extra = gs
-            .times
-            .iter()
-            .filter(|&&t| t > lo && t < hi && !frame_times.contains(&t))
-            .count();
-        assert!(
-            extra <= 1,
-            "at most one interval row in ({lo}, {hi}): {:?}",
-            gs.times
-        );
-    }
+    assert_eq!(checked, 3, "frames at 0, 0.1 and 0.2 s are gauge times");
     for (row, s) in gs.samples.iter().enumerate() {
         let c = s[0];
         assert!(
@@ -209,13 +221,37 @@ fn every_output_is_written_and_readable() {
     }
     assert!(f.contains_key("gauges_positions.csv"));
 
-    // Plots: one depth map per frame and the gauge plot.
-    for k in 0..n {
-        let name = format!("plots/depth_{k:06}.png");
-        let png = f.get(&name).unwrap_or_else(|| panic!("{name} missing"));
-        assert!(png.starts_with(b"\x89PNG") && png.len() > 1000, "{name}");
+    // Plots: one depth map per frame and the gauge plot, all decoded. The maps share one
+    // colour scale (0 to 0.1 m, the initial depth): the colour bar is the same picture in
+    // every frame; at t = 0 the still block is the top colour (yellow) and the rest of the
+    // picture has none of it; later frames show the spreading water in lower colours.
+    let maps: Vec<Img> = (0..n)
+        .map(|k| {
+            let name = format!("plots/depth_{k:06}.png");
+            Img::decode(f.get(&name).unwrap_or_else(|| panic!("{name} missing")))
+        })
+        .collect();
+    let bar_x = maps[0].w - 150;
+    let bar = |m: &Img| -> Vec<[u8; 3]> {
+        (50..m.h)
+            .flat_map(|y| (bar_x..m.w).map(move |x| (x, y)))
+            .map(|(x, y)| m.at(x, y))
+            .collect()
+    };
+    for (k, m) in maps.iter().enumerate() {
+        assert!(bar(m) == bar(&maps[0]), "frame {k}: a different colour bar");
     }
-    assert!(f["plots/gauges.png"].starts_with(b"\x89PNG"));
+    let yellow = [253, 231, 37];
+    let rows = 60..maps[0].h - 60;
+    let top0 = maps[0].count(0..bar_x, rows.clone(), yellow, 12);
+    assert!(top0 > 5000, "t = 0: {top0} px of 0.1 m water");
+    let top_last = maps[n - 1].count(0..bar_x, rows.clone(), yellow, 12);
+    assert!(
+        top_last < top0 / 2,
+        "the spread water is shallower: {top_last} vs {top0} px at the top colour"
+    );
+    let g = Img::decode(&f["plots/gauges.png"]);
+    assert!(g.count(0..g.w, 0..g.h, [31, 119, 180], 2) > 1000, "gauge lines");
     assert_eq!(f.keys().filter(|k| k.ends_with(".png")).count(), n + 1);
 }
 
@@ -250,10 +286,8 @@ fn a_stopped_and_resumed_run_ends_with_the_same_files() {
     let got = files(dir);
     let names = |m: &BTreeMap<String, Vec<u8>>| m.keys().cloned().collect::<Vec<_>>();
     assert_eq!(names(&got), names(want), "same output files");
+    // Plots included: drawn from the same bits, they are the same bytes.
     for (k, v) in want.iter() {
-        if k.ends_with(".png") {
-            continue; // checked for presence; drawn from the same bits anyway
-        }
         assert!(
             got.get(k) == Some(v),
             "{k} differs from the uninterrupted run"
@@ -301,10 +335,19 @@ fn a_1d_dam_break_gets_profile_plots_and_gauges() {
         );
     }
     assert!(f.contains_key("plots/gauges.png"));
+    // The profile at 5 s: SPH surface dots (blue) in the upper panel, velocity dots (red)
+    // in the lower, and Stoker's solution (black lines) on top of both.
+    let img = Img::decode(&f["plots/profile_000001.png"]);
+    let (top, bottom) = (0..img.h / 2, img.h / 2..img.h);
+    assert!(img.count(0..img.w, top.clone(), [31, 119, 180], 2) > 1000);
+    assert!(img.count(0..img.w, bottom.clone(), [214, 39, 40], 2) > 1000);
+    assert!(img.count(0..img.w, top, [0, 0, 0], 40) > 3000);
+    assert!(img.count(0..img.w, bottom, [0, 0, 0], 40) > 3000);
     assert_eq!(f.keys().filter(|k| k.starts_with("PART_")).count(), 3);
     let gs = read_gauges(dir.join("output/gauges.csv")).expect("gauges.csv");
-    // a row at 0 and after each step past 1, 2, …, 10 s (frames at 5 and 10 s coincide)
-    assert_eq!(gs.times.len(), 11, "{:?}", gs.times);
+    // a row at exactly 0, 1, 2, …, 10 s
+    let want_t: Vec<f64> = (0..=10u32).map(|k| k as f64).collect();
+    assert_eq!(gs.times, want_t);
     for (t, s) in gs.times.iter().zip(&gs.samples) {
         // the rarefaction reaches x = 500 m only after about 50 s
         assert!(
@@ -317,6 +360,51 @@ fn a_1d_dam_break_gets_profile_plots_and_gauges() {
             "dam {} m at {t}",
             s[1].depth
         );
+    }
+}
+
+/// A decoded RGB PNG.
+struct Img {
+    w: usize,
+    h: usize,
+    px: Vec<[u8; 3]>,
+}
+
+impl Img {
+    fn decode(bytes: &[u8]) -> Img {
+        let mut reader = png::Decoder::new(bytes).read_info().expect("PNG header");
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).expect("PNG data");
+        let step = match info.color_type {
+            png::ColorType::Rgb => 3,
+            png::ColorType::Rgba => 4,
+            c => panic!("unexpected colour type {c:?}"),
+        };
+        let px = buf[..info.buffer_size()]
+            .chunks(step)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        Img {
+            w: info.width as usize,
+            h: info.height as usize,
+            px,
+        }
+    }
+    fn at(&self, x: usize, y: usize) -> [u8; 3] {
+        self.px[y * self.w + x]
+    }
+    /// Pixels within `tol` (per channel) of `c` in columns `xs` and rows `ys`.
+    fn count(
+        &self,
+        xs: std::ops::Range<usize>,
+        ys: std::ops::Range<usize>,
+        c: [u8; 3],
+        tol: u8,
+    ) -> usize {
+        let near = |p: [u8; 3]| (0..3).all(|k| p[k].abs_diff(c[k]) <= tol);
+        ys.flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .filter(|&(x, y)| near(self.at(x, y)))
+            .count()
     }
 }
 
@@ -381,9 +469,7 @@ fn real_sigterms_with_and_without_fast_stop_leave_the_same_files() {
                 "{extra:?} {delays:?}: same output files"
             );
             for (k, v) in want.iter() {
-                if !k.ends_with(".png") {
-                    assert!(got.get(k) == Some(v), "{extra:?} {delays:?}: {k} differs");
-                }
+                assert!(got.get(k) == Some(v), "{extra:?} {delays:?}: {k} differs");
             }
         }
     }

@@ -270,27 +270,66 @@ pub fn start_events(e: &Env, id: &str) -> usize {
         .count()
 }
 
-/// Asserts the two output folders hold the same files with the same bytes.
+/// Every file under `root`, recursively (sub-folders such as `plots/` included), as sorted
+/// paths relative to `root` with `/` separators; hidden names (`.tmp` files) are skipped.
+pub fn output_tree(root: &Path) -> Vec<String> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<String>) {
+        let entries = std::fs::read_dir(d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
+        for f in entries.flatten() {
+            if f.file_name().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let p = f.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).expect("under the root");
+                let parts: Vec<String> = rel
+                    .components()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                    .collect();
+                out.push(parts.join("/"));
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(root, root, &mut v);
+    v.sort();
+    v
+}
+
+/// Asserts the two output trees hold the same files (recursively: `plots/` and any other
+/// sub-folder included) with the same bytes; names the first file that is missing, extra or
+/// different, and for a difference the first differing byte.
 pub fn same_outputs(reference: &Path, got: &Path) {
-    let names = |d: &Path| {
-        let mut v: Vec<String> = std::fs::read_dir(d)
-            .unwrap_or_else(|e| panic!("{}: {e}", d.display()))
-            .flatten()
-            .map(|f| f.file_name().to_string_lossy().to_string())
-            .filter(|n| !n.starts_with('.'))
-            .collect();
-        v.sort();
-        v
-    };
-    let (a, b) = (names(reference), names(got));
+    let (a, b) = (output_tree(reference), output_tree(got));
     assert!(!a.is_empty(), "reference run wrote no output");
-    assert_eq!(
-        a, b,
-        "different output files (a frame missing or written twice)"
-    );
+    if let Some(n) = a.iter().find(|n| !b.contains(n)) {
+        panic!(
+            "{n} is missing from {} (a frame or plot missing)\nreference: {a:?}\ngot: {b:?}",
+            got.display()
+        );
+    }
+    if let Some(n) = b.iter().find(|n| !a.contains(n)) {
+        panic!(
+            "{n} is in {} but not in the uninterrupted run (written twice or stale)\nreference: {a:?}\ngot: {b:?}",
+            got.display()
+        );
+    }
     for n in &a {
         let x = std::fs::read(reference.join(n)).expect("read");
         let y = std::fs::read(got.join(n)).expect("read");
-        assert!(x == y, "{n} differs from the uninterrupted run");
+        if x != y {
+            let at = x
+                .iter()
+                .zip(&y)
+                .position(|(p, q)| p != q)
+                .unwrap_or(x.len().min(y.len()));
+            panic!(
+                "{n} differs from the uninterrupted run: {} vs {} bytes, first difference at byte {at}",
+                x.len(),
+                y.len()
+            );
+        }
     }
 }

@@ -80,6 +80,10 @@ pub struct MapOptions {
     pub quantity: Option<String>,
     /// Particles with depth at or below this are drawn grey (dry); default 0.
     pub dry_depth: f64,
+    /// Map extent `((x_min, x_max), (y_min, y_max))` in metres for [`plot_depth_map`]
+    /// (widened to equal x/y scale); default: the particles' extent, padded. Give the
+    /// domain box to draw every frame of a run on the same axes.
+    pub extent: Option<((f64, f64), (f64, f64))>,
 }
 
 /// Options for [`plot_gauges`].
@@ -582,8 +586,13 @@ pub fn plot_depth_map(path: impl AsRef<Path>, frame: &Frame, opts: &MapOptions) 
         let (map, bar) = map_layout(&root);
         let (mw, mh) = map.dim_in_pixel();
         let (xl, yl) = (80.0, 50.0);
-        let xr0 = padded_range(x.iter().copied());
-        let yr0 = padded_range(y.iter().copied());
+        let (xr0, yr0) = match opts.extent {
+            Some((xe, ye)) if xe.1 > xe.0 && ye.1 > ye.0 => (xe, ye),
+            _ => (
+                padded_range(x.iter().copied()),
+                padded_range(y.iter().copied()),
+            ),
+        };
         let (xr, yr) = equal_aspect(xr0, yr0, mw as f64 - xl - 24.0, mh as f64 - yl - 24.0);
         let mut chart = ChartBuilder::on(&map)
             .margin(12)
@@ -591,10 +600,13 @@ pub fn plot_depth_map(path: impl AsRef<Path>, frame: &Frame, opts: &MapOptions) 
             .y_label_area_size(xl as u32)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(perr(path))?;
+        let (xf, yf) = (axis_fmt(xr.0, xr.1), axis_fmt(yr.0, yr.1));
         chart
             .configure_mesh()
             .x_desc("x (m)")
             .y_desc("y (m)")
+            .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
             .label_style((FONT, 18))
             .axis_desc_style((FONT, 20))
             .light_line_style(RGBColor(240, 240, 240))
@@ -603,6 +615,11 @@ pub fn plot_depth_map(path: impl AsRef<Path>, frame: &Frame, opts: &MapOptions) 
         // Dot radius: about half the mean particle spacing on screen, 1..6 px.
         let px_per_m = (mw as f64 - xl - 24.0) / (xr.1 - xr.0);
         let area = (xr0.1 - xr0.0) * (yr0.1 - yr0.0);
+        let (px0, py0) = (
+            padded_range(x.iter().copied()),
+            padded_range(y.iter().copied()),
+        );
+        let area = area.min((px0.1 - px0.0) * (py0.1 - py0.0));
         let spacing = if n > 0 { (area / n as f64).sqrt() } else { 1.0 };
         let r = (0.6 * spacing * px_per_m).clamp(1.0, 6.0) as i32;
         let span = (range.1 - range.0).max(f64::MIN_POSITIVE);
@@ -664,10 +681,13 @@ pub fn plot_grid_map(path: impl AsRef<Path>, grid: &Grid2, opts: &MapOptions) ->
             .y_label_area_size(80)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(perr(path))?;
+        let (xf, yf) = (axis_fmt(xr.0, xr.1), axis_fmt(yr.0, yr.1));
         chart
             .configure_mesh()
             .x_desc("x (m)")
             .y_desc("y (m)")
+            .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
             .label_style((FONT, 18))
             .axis_desc_style((FONT, 20))
             .disable_mesh()
@@ -737,11 +757,12 @@ pub fn plot_gauges(
                 .chain(p.measured.iter().flatten())
                 .map(|q| q.1);
             let yr = padded_range(ys);
-            let mut series = vec![Drawn::line(
-                &format!("{} simulated", p.name),
-                p.simulated.clone(),
-                PALETTE[0],
-            )];
+            let label = if p.measured.is_some() {
+                format!("{} simulated", p.name)
+            } else {
+                p.name.clone()
+            };
+            let mut series = vec![Drawn::line(&label, p.simulated.clone(), PALETTE[0])];
             if let Some(m) = &p.measured {
                 series.push(Drawn::markers(
                     &format!("{} measured", p.name),

@@ -404,9 +404,15 @@ fn profile_pixels_show_the_sph_and_exact_curves_in_their_panels() {
     assert_eq!((a.w, a.h), (1200, 800));
     let (top, bottom) = (0..a.h / 2, a.h / 2..a.h);
     // SPH surface dots (blue) in the upper panel only, velocity dots (red) in the lower.
-    assert!(a.count(0..a.w, top.clone(), SPH_SURFACE, 2) > 2000, "surface dots");
+    assert!(
+        a.count(0..a.w, top.clone(), SPH_SURFACE, 2) > 2000,
+        "surface dots"
+    );
     assert!(a.count(0..a.w, bottom.clone(), SPH_SURFACE, 2) < 100);
-    assert!(a.count(0..a.w, bottom.clone(), SPH_VELOCITY, 2) > 2000, "velocity dots");
+    assert!(
+        a.count(0..a.w, bottom.clone(), SPH_VELOCITY, 2) > 2000,
+        "velocity dots"
+    );
     assert!(a.count(0..a.w, top.clone(), SPH_VELOCITY, 2) < 100);
     // The bed line (brown) in the upper panel.
     assert!(a.count(0..a.w, top.clone(), BED_BROWN, 2) > 500, "bed line");
@@ -416,7 +422,10 @@ fn profile_pixels_show_the_sph_and_exact_curves_in_their_panels() {
             a.count(0..a.w, rows.clone(), BLACK, 40),
             b.count(0..b.w, rows.clone(), BLACK, 40),
         );
-        assert!(ka > kb + 1500, "exact curve: {ka} black pixels with, {kb} without");
+        assert!(
+            ka > kb + 1500,
+            "exact curve: {ka} black pixels with, {kb} without"
+        );
     }
 }
 
@@ -453,16 +462,25 @@ fn depth_map_pixels_wet_where_water_dry_where_not_and_a_fixed_colour_bar() {
     let rows = 60..a.h - 60;
     let wet_a = a.count(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3);
     let dry_a = a.count(0..bar_x, rows.clone(), DRY, 0);
-    assert!(wet_a > 20_000 && dry_a > 20_000, "wet {wet_a}, dry {dry_a} px");
+    assert!(
+        wet_a > 20_000 && dry_a > 20_000,
+        "wet {wet_a}, dry {dry_a} px"
+    );
     let (xw, xd) = (
         a.mean_x(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3).unwrap(),
         a.mean_x(0..bar_x, rows.clone(), DRY, 0).unwrap(),
     );
-    assert!(xw < xd, "water (x < 10 m) drawn left of the dry ground: {xw} vs {xd}");
+    assert!(
+        xw < xd,
+        "water (x < 10 m) drawn left of the dry ground: {xw} vs {xd}"
+    );
     // Depth 0.5 of a 0..2 scale is not the top colour, and the map holds no yellow.
     assert!(b.count(0..bar_x, rows.clone(), VIRIDIS_HIGH, 3) < 50);
     let quarter = [59, 82, 139]; // viridis(0.25)
-    assert!(b.count(0..bar_x, rows.clone(), quarter, 3) > 20_000, "0.5 m of 2 m");
+    assert!(
+        b.count(0..bar_x, rows.clone(), quarter, 3) > 20_000,
+        "0.5 m of 2 m"
+    );
     // The colour bar shows both ends of the scale and is the same picture in both frames
     // (same range → frames can be compared); the titles (with the time) differ.
     assert!(a.count(bar_x..a.w, rows.clone(), VIRIDIS_LOW, 3) > 50);

@@ -497,8 +497,14 @@ impl<'a, const D: usize> Driver<'a, D> {
             0
         };
         self.outputs = Some(
-            Outputs::open(self.scene, self.spec.output_dir(), next, &state, depth_range)
-                .map_err(|e| output_fail(&e))?,
+            Outputs::open(
+                self.scene,
+                self.spec.output_dir(),
+                next,
+                &state,
+                depth_range,
+            )
+            .map_err(|e| output_fail(&e))?,
         );
         reached.frames = state.next_output;
         if resumed_from.is_none() {

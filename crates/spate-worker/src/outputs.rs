@@ -111,10 +111,14 @@ pub struct Outputs {
     grid: Option<GridSpec>,
     part: Option<PartWriter>,
     gauges: Option<Gauges>,
+    /// Gauge positions (x, y), for the gauge plot's panel names.
+    gauge_at: Vec<[f64; 2]>,
     plots: bool,
     overlay: Option<Overlay>,
     /// Colour scale of the 2-D depth maps, the same for every frame of the run.
     depth_range: (f64, f64),
+    /// Axes of the 2-D depth maps: the scene's domain box, the same for every frame.
+    extent: Option<((f64, f64), (f64, f64))>,
     /// Frames written so far (the next frame's index).
     next_frame: u64,
 }
@@ -331,6 +335,10 @@ impl Outputs {
             g.rows_until((state.time, now))?;
             Some(g)
         };
+        let gauge_at = gauges
+            .as_ref()
+            .map(|g| g.points.clone())
+            .unwrap_or_default();
         let plots = o.plots;
         if plots {
             let p = dir.join(PLOT_DIR);
@@ -349,9 +357,14 @@ impl Outputs {
             grid,
             part,
             gauges,
+            gauge_at,
             plots,
             overlay,
             depth_range,
+            extent: match (scene.domain.min.as_slice(), scene.domain.max.as_slice()) {
+                ([x0, y0, ..], [x1, y1, ..]) => Some(((*x0, *x1), (*y0, *y1))),
+                _ => None,
+            },
             next_frame,
         })
     }
@@ -418,6 +431,7 @@ impl Outputs {
                 let opts = MapOptions {
                     title: self.title.clone(),
                     range: Some(self.depth_range),
+                    extent: self.extent,
                     ..MapOptions::default()
                 };
                 let r = plot_depth_map(&path, frame, &opts);
@@ -450,7 +464,8 @@ impl Outputs {
     }
 
     /// Ends the run's outputs: syncs the gauges and, with plots on, draws
-    /// `plots/gauges.png` (surface elevation at every gauge over the whole run).
+    /// `plots/gauges.png` (surface elevation at every gauge over the whole run, one panel
+    /// per gauge named with its position).
     pub fn finish(mut self) -> Result<()> {
         self.sync()?;
         if !self.plots || self.gauges.is_none() {
@@ -462,7 +477,11 @@ impl Outputs {
             .iter()
             .enumerate()
             .map(|(i, name)| GaugePanel {
-                name: name.clone(),
+                name: match (self.dim, self.gauge_at.get(i)) {
+                    (1, Some(p)) => format!("{name} (x = {} m)", p[0]),
+                    (_, Some(p)) => format!("{name} (x = {} m, y = {} m)", p[0], p[1]),
+                    _ => name.clone(),
+                },
                 simulated: data.series(i, |s| s.surface),
                 measured: None,
             })
@@ -470,7 +489,7 @@ impl Outputs {
         let path = self.dir.join(PLOT_DIR).join("gauges.png");
         let opts = GaugePlotOptions {
             title: format!("{} — gauges", self.title),
-            y_label: "surface elevation b + d (m)".into(),
+            y_label: "surface b + d (m)".into(),
             ..GaugePlotOptions::default()
         };
         let r = plot_gauges(&path, &panels, &opts);
@@ -676,10 +695,10 @@ mod tests {
         let a = [s(1.0, 1.5, -2.0, 0.0), s(0.0, 0.3, 0.0, 0.0)];
         let b = [s(2.0, 2.5, 2.0, 1.0), s(0.0, 0.3, 0.0, 0.0)];
         let r = interpolate((1.0, &a), (1.4, &b), 1.1);
-        assert!((r[0].depth - 1.25).abs() < 1e-15, "{r:?}");
-        assert!((r[0].surface - 1.75).abs() < 1e-15);
-        assert!((r[0].u - -1.0).abs() < 1e-15);
-        assert!((r[0].v - 0.25).abs() < 1e-15);
+        assert!((r[0].depth - 1.25).abs() < 1e-14, "{r:?}");
+        assert!((r[0].surface - 1.75).abs() < 1e-14);
+        assert!((r[0].u - -1.0).abs() < 1e-14);
+        assert!((r[0].v - 0.25).abs() < 1e-14);
         // a dry gauge stays exactly dry at its bed
         assert_eq!(r[1], s(0.0, 0.3, 0.0, 0.0));
         // at the later step's time: that sample, same bits

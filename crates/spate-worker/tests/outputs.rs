@@ -251,7 +251,10 @@ fn every_output_is_written_and_readable() {
         "the spread water is shallower: {top_last} vs {top0} px at the top colour"
     );
     let g = Img::decode(&f["plots/gauges.png"]);
-    assert!(g.count(0..g.w, 0..g.h, [31, 119, 180], 2) > 1000, "gauge lines");
+    assert!(
+        g.count(0..g.w, 0..g.h, [31, 119, 180], 2) > 1000,
+        "gauge lines"
+    );
     assert_eq!(f.keys().filter(|k| k.ends_with(".png")).count(), n + 1);
 }
 
@@ -477,5 +480,96 @@ fn real_sigterms_with_and_without_fast_stop_leave_the_same_files() {
     assert!(
         total >= 2,
         "at least some SIGTERMs landed before the end ({total})"
+    );
+}
+
+/// The rows between two steps are the straight line between the samples of those steps:
+/// with a gauge interval much shorter than a step, the rows inside each step interval lie on
+/// one line, and the lines of neighbouring step intervals meet at the step time (a
+/// continuous, piecewise linear series). Writing the step's own value instead (sample and
+/// hold) would give flat pieces with a jump at every step and fails this.
+#[test]
+fn gauge_rows_are_piecewise_linear_in_time_between_the_steps() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene()).expect("read scene")).expect("json");
+    v["time"]["end"] = serde_json::json!(0.1);
+    v["output"] = serde_json::json!({
+        "csv": false,
+        "gauges": [{ "name": "edge", "at": [1.0, 0.5] }],
+        "gauge_interval": 0.0005
+    });
+    let sc = tmp.path().join("fine-gauges.json");
+    std::fs::write(&sc, v.to_string()).expect("write scene");
+    let steps: Arc<Mutex<Vec<f64>>> = Arc::new(Mutex::new(vec![0.0]));
+    let s2 = Arc::clone(&steps);
+    let control = Control::new().on_notice(move |n| {
+        if let Notice::Step { time, .. } = n {
+            s2.lock().expect("lock").push(*time);
+        }
+    });
+    let dir = tmp.path().join("run");
+    let mut s = RunSpec::new(&sc, &dir);
+    s.stderr = StderrLog::Off;
+    s.threads = Some(1);
+    let o = run(s, &control);
+    assert_eq!(o.exit, Exit::Done, "{}", o.reason);
+    let steps = steps.lock().expect("lock").clone();
+    let gs = read_gauges(dir.join("output/gauges.csv")).expect("gauges.csv");
+    let want_t: Vec<f64> = (0..=200u32).map(|k| k as f64 * 0.0005).collect();
+    assert_eq!(gs.times, want_t);
+    let d: Vec<f64> = gs.samples.iter().map(|s| s[0].depth).collect();
+    let range = d.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - d.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(
+        range > 1e-3,
+        "the edge gauge must change for this test to mean anything: {range}"
+    );
+    // Rows of each step interval (t_{s-1}, t_s], as (t, depth).
+    let pieces: Vec<(f64, Vec<(f64, f64)>)> = steps
+        .windows(2)
+        .map(|w| {
+            let rows = gs
+                .times
+                .iter()
+                .zip(&d)
+                .filter(|(t, _)| **t > w[0] && **t <= w[1])
+                .map(|(t, d)| (*t, *d))
+                .collect();
+            (w[1], rows)
+        })
+        .collect();
+    let line = |rows: &[(f64, f64)], t: f64| {
+        let ((t0, d0), (t1, d1)) = (rows[0], rows[1]);
+        d0 + (t - t0) * (d1 - d0) / (t1 - t0)
+    };
+    let (mut lines, mut joints) = (0, 0);
+    for (k, (tb, rows)) in pieces.iter().enumerate() {
+        if rows.len() < 2 {
+            continue;
+        }
+        for &(t, dv) in &rows[2..] {
+            let e = line(rows, t);
+            assert!(
+                (dv - e).abs() <= 1e-12,
+                "row at {t}: {dv}, the line gives {e}"
+            );
+        }
+        lines += 1;
+        if let Some((_, next)) = pieces.get(k + 1) {
+            if next.len() >= 2 {
+                let (a, b) = (line(rows, *tb), line(next, *tb));
+                assert!(
+                    (a - b).abs() <= 1e-9,
+                    "the pieces before and after the step at {tb} do not meet: {a} vs {b}"
+                );
+                joints += 1;
+            }
+        }
+    }
+    assert!(
+        lines >= 5 && joints >= 5,
+        "{lines} pieces, {joints} joints checked"
     );
 }

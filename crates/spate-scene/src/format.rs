@@ -504,8 +504,8 @@ pub struct Output {
     /// SWE-SPHysics `PART_nnnn` files and the `DT` file, for the existing MATLAB scripts.
     #[serde(default)]
     pub swe_sphysics: bool,
-    /// Gauges: time series of depth, surface elevation and velocity at points, every step
-    /// that lands on an output time and every `gauge_interval` seconds.
+    /// Gauges: time series of depth, surface elevation and velocity at points, one row at
+    /// each `k·gauge_interval` (interpolated in time between the steps around it).
     #[serde(default)]
     pub gauges: Vec<GaugeSpec>,
     /// Sampling interval of the gauges (s); default: the output interval.

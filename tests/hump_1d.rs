@@ -3,12 +3,11 @@
 //! of `spate_exact::HumpFlow` — relative L1 depth error on [1, 9] m, the depth at the crest,
 //! and the mass balance (inflow ≈ outflow ≈ ρw·q per unit time) once steady.
 //!
-//! The scenes need open boundaries (the scene array `open_boundaries`), so the runs are
-//! ignored until that lands on main. The bounds are drafts, to be set against the first runs:
-//! the guide's figure 4.5 shows the SPH profiles on top of the exact ones.
-//!
-//! What runs now: every hump scene, without its `open_boundaries`, builds with the bed, the
-//! particles and the initial surface of the guide.
+//! The supercritical (guide case 3c) and transcritical runs reach the Bernoulli solution to
+//! 0.1 % (relative L1); the subcritical run is a known failure (a growing seiche between its
+//! two subcritical boundaries) and is ignored. Every hump scene, without its
+//! `open_boundaries`, also builds with the bed, the particles and the initial surface of the
+//! guide.
 
 mod support;
 use spate_exact::{depth_errors_1d, Exact1D, HumpFlow, Parabola, G_SPATE};
@@ -229,22 +228,25 @@ fn run_to_steady_state(name: &str, max_rel_l1: f64, max_crest_error: f64) {
 }
 
 #[test]
-#[ignore = "needs open boundaries (landing on main)"]
 fn supercritical_hump_reaches_the_bernoulli_solution() {
-    // case 3c: E = 0.9155 m, crest depth 0.1167 m
-    run_to_steady_state("hump-1d-supercritical", 0.03, 0.05);
+    // case 3c: E = 0.9155 m, crest depth 0.1167 m; measured rel L1 0.14 %, crest −0.28 %
+    run_to_steady_state("hump-1d-supercritical", 0.005, 0.01);
 }
 
+/// Known failure: with a subcritical inflow (velocity imposed, depth from the outgoing
+/// invariant) and a subcritical outflow (depth imposed), a seiche between the two boundaries
+/// grows (stored mass 4459 → 4655 / 4174 kg/m between 90 s and 100 s, depth next to the inflow
+/// 0.46–0.55 m while the outflow holds 0.50 m): the inflow boundary feeds energy into it. Not
+/// fixed yet; see the issue notes.
 #[test]
-#[ignore = "needs open boundaries (landing on main)"]
+#[ignore = "known failure: a seiche grows between a subcritical inflow and outflow"]
 fn subcritical_hump_reaches_the_bernoulli_solution() {
     // E = 0.50661 m, crest depth 0.28648 m
     run_to_steady_state("hump-1d-subcritical", 0.03, 0.05);
 }
 
 #[test]
-#[ignore = "needs open boundaries (landing on main)"]
 fn transcritical_hump_reaches_the_bernoulli_solution() {
-    // critical depth 0.14892 m at the crest; the supercritical tail is the hard part
-    run_to_steady_state("hump-1d-transcritical", 0.05, 0.08);
+    // critical depth 0.14892 m at the crest; measured rel L1 0.08 %, crest −0.25 %
+    run_to_steady_state("hump-1d-transcritical", 0.005, 0.01);
 }

@@ -1,13 +1,15 @@
 //! The guide's 2-D tsunami case (4.3.2, SCHEME.md §13.5): the Okushiri / Monai valley 1:400
 //! benchmark on its real 5.488 × 3.402 m grid, `jobs/okushiri-2d.json`.
 //!
-//! * The full run (22.5 s, ≈ 48,000 particles; ignored until open boundaries land on main):
-//!   no particle may cross a wall at any step (the Fortran code leaks 1,213), and the water
-//!   level at gauges 5, 7 and 9 is compared with the measured series
+//! * The full run (22.5 s, ≈ 48,000 particles, the input wave through an open boundary at
+//!   x = 0; a few minutes in release on 2 cores): no particle may cross a wall at any step
+//!   (the Fortran code leaks 1,213), the fluid mass balance through the open boundary is
+//!   exact, and the water level at gauges 5, 7 and 9 is compared with the measured series
 //!   (`tests/data/okushiri/gauges_ch5_ch7_ch9_m.csv`): RMS difference over 10–22 s, and the
 //!   height and time of the peak in the first 22.5 s. Reference SWE-SPH (Vacondio) figures
-//!   from SCHEME.md §15: peaks 19–27 % low and 0.56–0.75 s late, RMS 0.43–0.50 cm; the draft
-//!   bounds are RMS < 0.8 cm, peak within 40 % and 1.0 s.
+//!   from SCHEME.md §15: peaks 19–27 % low and 0.56–0.75 s late, RMS 0.43–0.50 cm. Spate's
+//!   first run gave RMS 0.43/0.47/0.47 cm and peaks −23/−13/−21 %, −0.25/+0.60/+0.45 s; the
+//!   bounds are RMS < 0.6 cm, peak within 30 % and 0.8 s.
 //! * What runs now: the inputs committed with the scene are complete (bed, input wave,
 //!   measured gauges), and the scene without its `open_boundaries` builds with the expected
 //!   particle counts.
@@ -212,11 +214,11 @@ fn okushiri_scene_builds_without_its_open_boundary() {
 }
 
 #[test]
-#[ignore = "needs open boundaries (landing on main)"]
 fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let scene = scene("okushiri-2d");
     let t0 = Instant::now();
     let mut run = build2(&scene);
+    let m0 = run.state.total_mass();
     let bed = bed_elevation_at(
         run.state.bottom.as_ref().unwrap(),
         &GAUGES
@@ -297,16 +299,34 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
             100.0 * rel,
             t_sim - t_meas
         );
-        if rms >= 0.008 {
-            failures.push(format!("{name}: RMS {:.3} cm ≥ 0.8 cm", 100.0 * rms));
+        // Vacondio's SWE-SPH: RMS 0.43–0.50 cm, peaks −19 to −27 %, 0.56–0.75 s late
+        if rms >= 0.006 {
+            failures.push(format!("{name}: RMS {:.3} cm ≥ 0.6 cm", 100.0 * rms));
         }
-        if rel.abs() >= 0.4 {
+        if rel.abs() >= 0.3 {
             failures.push(format!("{name}: peak off by {:+.0} %", 100.0 * rel));
         }
-        if (t_sim - t_meas).abs() >= 1.0 {
+        if (t_sim - t_meas).abs() >= 0.8 {
             failures.push(format!("{name}: peak {:+.2} s off", t_sim - t_meas));
         }
     }
     assert_eq!(leaks_max, 0, "particles crossed a wall");
+    // the fluid mass balance through the open boundary is exact (to round-off)
+    let ob = run
+        .state
+        .open
+        .as_ref()
+        .expect("the scene has an open boundary");
+    let balance = m0 + ob.entered.0 - ob.left.0 - run.state.ledger.removed_mass();
+    eprintln!(
+        "okushiri-2d: mass {m0:.4} kg at t = 0, {:.4} kg in ({} particles), {:.4} kg out ({} particles, {:.4} kg of it discarded), {:.4} kg removed; {:.4} kg at the end (balance {balance:.4} kg)",
+        ob.entered.0, ob.entered.1, ob.left.0, ob.left.1, ob.discarded.0,
+        run.state.ledger.removed_mass(), run.state.total_mass()
+    );
+    assert!(
+        (run.state.total_mass() - balance).abs() < 1e-9 * m0,
+        "mass balance off: {} vs {balance}",
+        run.state.total_mass()
+    );
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }

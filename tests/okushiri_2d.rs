@@ -233,6 +233,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let mut next_sample = 0u64;
     let mut steps = 0u64;
     let mut not_converged = 0u64;
+    let mut wall_returns = 0u64;
     let sample = |r: &Run<2>| -> [f64; 3] {
         let mut eta = [0.0; 3];
         for (k, g) in GAUGES.iter().enumerate() {
@@ -246,6 +247,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
         assert!(all_finite(r));
         steps += 1;
         not_converged += u64::from(rep.nr_not_converged);
+        wall_returns += u64::from(rep.wall_returns);
         let f = &r.state.fluid;
         let mut leaks = 0;
         for i in 0..f.len() {
@@ -275,7 +277,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
         run.state.ledger.removed_count()
     );
     eprintln!(
-        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct",
+        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} returns of near-dry particles the drift had carried behind a wall",
         leaked_ids.len()
     );
     let mut failures = Vec::new();

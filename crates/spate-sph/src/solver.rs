@@ -80,6 +80,8 @@ pub struct StepReport {
     pub entered: u32,
     /// Fluid particles that left through open boundaries this step.
     pub left: u32,
+    /// Particles the drift had carried behind a wall, put back in front of it this step.
+    pub wall_returns: u32,
     /// `Some(k)` when the step ended exactly on output time `k·interval`.
     pub output: Option<u64>,
     /// Whether the end time was reached.
@@ -768,6 +770,27 @@ fn step_impl<
             fl.x[i] += fl.v_half[i] * dt;
         }
     }
+    let mut wall_returns = 0u32;
+    if let (true, Some(wl), Some(grid)) = (WALLS, st.walls.as_ref(), sc.wall_grid.as_ref()) {
+        // no particle may end a step behind a wall: a near-dry particle feels almost no ghost
+        // pressure, so the drift is checked against the nearest virtual particle
+        let fl = &st.fluid;
+        let fixes: Vec<(usize, Vector<D>, Vector<D>, Vector<D>)> = (0..fl.len())
+            .into_par_iter()
+            .filter_map(|i| {
+                let (mut x, mut v, mut vh) = (fl.x[i], fl.v[i], fl.v_half[i]);
+                wl.return_behind(grid, &mut x, &mut v, &mut vh, fl.h[i])
+                    .then_some((i, x, v, vh))
+            })
+            .collect();
+        let fl = &mut st.fluid;
+        for (i, x, v, vh) in fixes {
+            fl.x[i] = x;
+            fl.v[i] = v;
+            fl.v_half[i] = vh;
+            wall_returns += 1;
+        }
+    }
     let ar: Vec<f64> = rates.iter().map(|r| r.1).collect();
     drop(rates);
 
@@ -862,6 +885,7 @@ fn step_impl<
         removed,
         entered: exchange.entered,
         left: exchange.left,
+        wall_returns,
         output: None,
         finished: false,
     };

@@ -115,6 +115,49 @@ impl<const D: usize> Walls<D> {
         });
     }
 
+    /// Put a particle back in front of the wall when the drift carried it behind: if the
+    /// nearest virtual particle within `reach` has the particle on its back side
+    /// (`s = (x − x_v)·n < 0`), mirror the position to `x − 2s·n` and drop the velocity
+    /// component into the wall (both levels). Returns whether the particle was moved.
+    ///
+    /// The ghosts' repulsion scales with the particle's own depth, so a near-dry particle at a
+    /// shoreline against a wall feels almost none; this keeps the "no particle crosses a
+    /// wall" guarantee for them (the reference leaks 1,213 particles on the Okushiri tank).
+    /// Only the nearest virtual particle decides, so a particle passing the free end of a
+    /// wall (e.g. through a gate) is never caught by the wall's back.
+    pub fn return_behind(
+        &self,
+        grid: &CellGrid<D>,
+        x: &mut Vector<D>,
+        v: &mut Vector<D>,
+        v_half: &mut Vector<D>,
+        reach: f64,
+    ) -> bool {
+        let mut best = (reach * reach, usize::MAX);
+        grid.for_each_candidate(x, reach, |k| {
+            let d2 = (*x - self.x[k]).norm_squared();
+            if d2 < best.0 || (d2 == best.0 && k < best.1) {
+                best = (d2, k);
+            }
+        });
+        if best.1 == usize::MAX {
+            return false;
+        }
+        let n = self.normal[best.1];
+        let s = (*x - self.x[best.1]).dot(&n);
+        if s >= 0.0 {
+            return false;
+        }
+        *x -= n * (2.0 * s);
+        for vel in [v, v_half] {
+            let vn = vel.dot(&n);
+            if vn < 0.0 {
+                *vel -= n * vn;
+            }
+        }
+        true
+    }
+
     /// Call `f(r_ig, v_g, m_g)` for every ghost of a fluid particle that lies inside its
     /// kernel support (`r_ig = x_i − x_g`, `|r_ig| < 2h`).
     #[allow(clippy::too_many_arguments)]

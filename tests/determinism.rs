@@ -61,3 +61,28 @@ fn one_dimensional_run_is_thread_count_independent() {
     };
     assert!(in_pool(1, go) == in_pool(2, go), "1 and 2 threads differ");
 }
+
+/// `step_observed` (with an observer recording the stages) and `step` give the same bits, on
+/// scenes with a bed (lake at rest), walls (sloshing tank) and friction (Parma).
+#[test]
+fn observed_steps_give_the_same_bits_as_plain_steps() {
+    use spate_sph::{Stage, StageLog};
+    for name in ["lake-at-rest-2d", "sloshing-tank-2d", "parma-dam-break-2d"] {
+        let sc = scene(name);
+        let mut plain = build2(&sc);
+        let mut observed = build2(&sc);
+        let mut log = StageLog::default();
+        for _ in 0..25 {
+            let a = plain.solver.step(&mut plain.state).unwrap();
+            let b = observed
+                .solver
+                .step_observed(&mut observed.state, &mut log)
+                .unwrap();
+            assert_eq!(a, b, "{name}: reports differ");
+        }
+        assert!(bits(&plain) == bits(&observed), "{name}: states differ");
+        assert_eq!(log.events.iter().filter(|e| e.is_none()).count(), 25);
+        let bed = log.events.contains(&Some(Stage::Bed));
+        assert_eq!(bed, plain.state.bottom.is_some(), "{name}: bed stage");
+    }
+}

@@ -11,8 +11,12 @@
 //!   `DIR/speed-vs-error.png`.
 //! * `spate-bench scaling [--quick] [--out DIR]` runs a flat-bed 2-D dam break built in code at
 //!   about 10⁴, 10⁵ and 10⁶ particles with 1 and 2 threads for a fixed number of steps and
-//!   reports particle-steps per second, the speed-up, and the time to write one CSV frame;
-//!   it writes `DIR/scaling.csv` and `DIR/scaling.md`.
+//!   reports particle-steps per second, the speed-up, the time per solver stage and the time
+//!   to write one CSV frame; it writes `DIR/scaling.csv` and `DIR/scaling.md`.
+//! * `spate-bench scene PATH [--threads N] [--end T] [--out DIR]` runs any job scene from
+//!   t = 0 to its end (or `T`) without writing its outputs and reports steps, particle-steps,
+//!   wall and CPU seconds, the rates and the time per stage; it writes
+//!   `DIR/scene-NAME-tN.md` and `.csv`.
 //!
 //! See `docs/benchmarks.md` for the figures measured on the project's machine.
 
@@ -20,6 +24,8 @@ mod accuracy;
 mod cpu;
 mod report;
 mod scaling;
+mod scene;
+mod stages;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -77,6 +83,20 @@ enum Command {
         #[arg(long)]
         walls: bool,
     },
+    /// Any job scene from t = 0 to its end: particle-steps per (CPU-)second and per-stage times.
+    Scene {
+        /// The scene file (e.g. jobs/parma-dam-break-2d.json).
+        path: PathBuf,
+        /// Worker threads (default: rayon's default, one per CPU).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Stop at this simulated time (s) instead of the scene's end.
+        #[arg(long)]
+        end: Option<f64>,
+        /// Folder for scene-NAME-tN.md and scene-NAME-tN.csv.
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -122,6 +142,17 @@ fn main() -> anyhow::Result<()> {
             steps,
             big_steps,
             walls,
+        }),
+        Command::Scene {
+            path,
+            threads,
+            end,
+            out,
+        } => scene::run(&scene::Options {
+            path,
+            threads,
+            end,
+            out,
         }),
     }
 }

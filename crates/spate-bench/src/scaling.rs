@@ -9,13 +9,16 @@
 //! threads for a fixed number of steps after one untimed warm-up step; only the steps are
 //! timed.
 //!
-//! The solver has no per-stage timing hooks (neighbours, density, momentum), so the step is
-//! timed as a whole; writing one CSV frame with [`spate_output::FrameWriter`] is timed
-//! separately (assembling the [`spate_output::Frame`] from the state, then the write with its
-//! fsyncs).
+//! The timed steps run through [`spate_sph::Solver::step_observed`] with a
+//! [`StageClock`], which gives the time per stage (time step, neighbours, momentum,
+//! integrate, density, gradients, checks; bed with a bed). Writing one CSV frame with
+//! [`spate_output::FrameWriter`] is timed separately (assembling the
+//! [`spate_output::Frame`] from the state, then the write with its fsyncs) and shown as the
+//! "output" column of the same table.
 
 use crate::cpu::{Elapsed, Stopwatch};
 use crate::report::{sci, write_csv, write_text, Table};
+use crate::stages::{self, StageClock};
 use anyhow::Context;
 use spate_output::{Frame, FrameWriter};
 use spate_scene::{Run, Scene, Simulation};
@@ -111,6 +114,8 @@ struct Measured {
     frame_build_s: f64,
     frame_write_s: f64,
     frame_bytes: u64,
+    /// Per-stage times of the timed steps.
+    stages: StageClock,
 }
 
 impl Measured {
@@ -168,11 +173,12 @@ fn measure(
         run.solver.step(&mut run.state).context("warm-up step")?;
         let mut particle_steps = 0u64;
         let mut first = (0u64, Elapsed::default());
+        let mut stages = StageClock::default();
         let clock = Stopwatch::start();
         for k in 0..steps {
             particle_steps += run.state.fluid.len() as u64;
             run.solver
-                .step(&mut run.state)
+                .step_observed(&mut run.state, &mut stages)
                 .with_context(|| format!("step {}", run.state.step))?;
             if k + 1 == first_steps.min(steps) {
                 first = (particle_steps, clock.elapsed());
@@ -180,8 +186,8 @@ fn measure(
         }
         let time = clock.elapsed();
         // one CSV frame
-        let (frame_build_s, frame_write_s, frame_bytes) = if threads == 1 {
-            let dir = scratch.join(format!("frame-{target}"));
+        let (frame_build_s, frame_write_s, frame_bytes) = {
+            let dir = scratch.join(format!("frame-{target}-{threads}"));
             let t = Stopwatch::start();
             let frame = frame_of(&run, sc.physics.rho_w);
             let frame_build_s = t.elapsed().wall;
@@ -193,8 +199,6 @@ fn measure(
             drop(w);
             let _ = std::fs::remove_dir_all(&dir);
             (frame_build_s, frame_write_s, bytes)
-        } else {
-            (f64::NAN, f64::NAN, 0)
         };
         Ok(Measured {
             target,
@@ -209,6 +213,7 @@ fn measure(
             frame_build_s,
             frame_write_s,
             frame_bytes,
+            stages,
         })
     })
 }
@@ -310,8 +315,13 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             m.first.0.to_string(),
             format!("{:.6}", m.first.1.wall),
             format!("{:.6}", m.first.1.cpu),
+            format!("{:.6}", m.frame_write_s),
         ]);
+        if let Some(r) = rows_csv.last_mut() {
+            r.extend(stages::csv_cells(&m.stages));
+        }
     }
+    let (stage_table, cores_table) = stage_tables(&results);
     let mut frames = Table::new(&[
         "target",
         "particles",
@@ -337,11 +347,18 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     println!();
     print!("{}", table.to_text());
     println!();
+    println!("Time per stage over the timed steps, s (% of the step); output = one CSV frame write, s (% of one step):");
+    print!("{}", stage_table.to_text());
+    println!();
+    println!("Cores used per stage (process CPU s / wall s of the stage):");
+    print!("{}", cores_table.to_text());
+    println!();
     println!("Writing one CSV frame (x,y,u,v,depth,h,mass,elevation; round-trip floats; atomic + fsync):");
     print!("{}", frames.to_text());
     println!();
     let notes = &format!("first-steps p-steps/CPU-s: the rate over the first {} timed steps only, the same steps for every size.\n{}", opts.big_steps, "cores used = CPU s / wall s of the timed steps: below the thread count when other work shares the CPUs.\n\
-                 Per-stage times (neighbours, density, momentum) are not reported: the solver has no timing hooks.\n\
+                 Stages: from Solver::step_observed with an Instant-based observer (spate-bench src/stages.rs); neighbours = every list check and build, \
+                 also those inside the depth solve; density excludes them.\n\
                  Reference (issue 5): SWE-SPHysics Fortran, Parma dam break without splitting, 8.8e4 particle-steps per \
                  CPU-second (walls and NR every step); aim 2× that per core (1.76e5).\n");
     print!("{notes}");
@@ -364,12 +381,22 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             "first_particle_steps",
             "first_wall_s",
             "first_cpu_s",
-        ],
+            "frame_write_s",
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain(stages::csv_header())
+        .collect::<Vec<_>>()
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>(),
         &rows_csv,
     )?;
     let md = format!(
-        "Scaling: 2-D dam break, flat dry bed, {setting}, LF + MUSCL, NR every step\n\n{}\nOne CSV frame:\n\n{}\n{}",
+        "Scaling: 2-D dam break, flat dry bed, {setting}, LF + MUSCL, NR every step\n\n{}\nTime per stage over the timed steps, s (% of the step); output = one CSV frame write, s (% of one step):\n\n{}\nCores used per stage (CPU s / wall s):\n\n{}\nOne CSV frame:\n\n{}\n{}",
         table.to_markdown(),
+        stage_table.to_markdown(),
+        cores_table.to_markdown(),
         frames.to_markdown(),
         notes
     );
@@ -380,6 +407,58 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         opts.out.join(format!("{stem}.md")).display()
     );
     Ok(())
+}
+
+/// The per-stage table (seconds and % of the step, output column last) and the cores-used
+/// table, one row per configuration.
+fn stage_tables(results: &[Measured]) -> (Table, Table) {
+    let cols = stages::columns(results.iter().map(|m| &m.stages));
+    let mut head: Vec<String> = vec!["target".into(), "particles".into(), "threads".into()];
+    head.push("step s".into());
+    head.extend(cols.iter().map(|s| s.name().to_string()));
+    head.push("output (1 frame)".into());
+    let head_ref: Vec<&str> = head.iter().map(String::as_str).collect();
+    let mut t = Table::new(&head_ref);
+    let mut head2: Vec<String> = vec!["target".into(), "particles".into(), "threads".into()];
+    head2.push("step".into());
+    head2.extend(cols.iter().map(|s| s.name().to_string()));
+    let head2_ref: Vec<&str> = head2.iter().map(String::as_str).collect();
+    let mut c = Table::new(&head2_ref);
+    for m in results {
+        let total = m.stages.total_wall();
+        let mut row = vec![
+            m.target.to_string(),
+            m.particles.to_string(),
+            m.threads.to_string(),
+            format!("{total:.3}"),
+        ];
+        row.extend(
+            cols.iter()
+                .map(|s| stages::cell(m.stages.wall[s.index()], total)),
+        );
+        let one_step = total / m.steps.max(1) as f64;
+        row.push(stages::cell(m.frame_write_s, one_step));
+        t.push(row);
+        let cores = |w: f64, cpu: f64| {
+            if w > 0.0 {
+                format!("{:.2}", cpu / w)
+            } else {
+                "-".into()
+            }
+        };
+        let mut row = vec![
+            m.target.to_string(),
+            m.particles.to_string(),
+            m.threads.to_string(),
+            cores(total, m.stages.total_cpu()),
+        ];
+        row.extend(
+            cols.iter()
+                .map(|s| cores(m.stages.wall[s.index()], m.stages.cpu[s.index()])),
+        );
+        c.push(row);
+    }
+    (t, c)
 }
 
 #[cfg(test)]

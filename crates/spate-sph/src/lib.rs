@@ -7,7 +7,9 @@
 //!
 //! One code serves 1-D and 2-D: everything is generic over `const D: usize` with nalgebra
 //! vectors. The crate never reads files, clocks, signals or the environment: the caller builds
-//! a [`State`] (see `spate-scene`), assembles a [`Solver`] once and calls [`Solver::step`].
+//! a [`State`] (see `spate-scene`), assembles a [`Solver`] once and calls [`Solver::step`]
+//! (or [`Solver::step_observed`], which reports each [`Stage`] to a [`StageObserver`] so the
+//! caller can time the stages with its own clock).
 //! Every sum over neighbours runs in a fixed order, so results are the same bits for any
 //! thread count and across checkpoint/resume.
 
@@ -17,6 +19,7 @@ pub mod neighbours;
 pub mod open;
 pub mod params;
 pub mod solver;
+pub mod stage;
 pub mod state;
 pub mod walls;
 
@@ -24,5 +27,6 @@ pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{Params, Stabilisation};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
+pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
 pub use walls::Walls;

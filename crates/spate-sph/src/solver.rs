@@ -8,6 +8,7 @@ use crate::model::{
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
 use crate::params::{Params, Stabilisation};
+use crate::stage::{NoObserver, Stage, StageObserver};
 use crate::state::{Matrix, RemovalCause, State, Vector};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -86,8 +87,12 @@ pub struct StepReport {
     pub finished: bool,
 }
 
-type StepFn<const D: usize> =
-    fn(&mut Scratch<D>, &Params, &mut State<D>) -> Result<StepReport, NumericalError>;
+type StepFn<const D: usize> = fn(
+    &mut Scratch<D>,
+    &Params,
+    &mut State<D>,
+    &mut dyn StageObserver,
+) -> Result<StepReport, NumericalError>;
 
 /// Caches that are derived from the state and never need checkpointing.
 struct Scratch<const D: usize> {
@@ -268,7 +273,20 @@ impl<const D: usize> Solver<D> {
 
     /// Advance one step; the step is cut to land exactly on the next output time or the end.
     pub fn step(&mut self, state: &mut State<D>) -> Result<StepReport, NumericalError> {
-        (self.step_fn)(&mut self.scratch, &self.params, state)
+        self.step_observed(state, &mut NoObserver)
+    }
+
+    /// [`Solver::step`], telling `observer` when each [`Stage`] begins and, last, calling
+    /// [`StageObserver::end_step`] (also when the step fails). The results are the same bits
+    /// as `step`'s: the observer only costs a handful of dynamic calls per step.
+    pub fn step_observed(
+        &mut self,
+        state: &mut State<D>,
+        observer: &mut dyn StageObserver,
+    ) -> Result<StepReport, NumericalError> {
+        let r = (self.step_fn)(&mut self.scratch, &self.params, state, observer);
+        observer.end_step();
+        r
     }
 
     /// The time of output `k` (exact `k·interval`, never an accumulated sum).
@@ -469,7 +487,9 @@ fn step_impl<
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
+    obs: &mut dyn StageObserver,
 ) -> Result<StepReport, NumericalError> {
+    obs.enter(Stage::TimeStep);
     if st.fluid.is_empty() {
         return Err(NumericalError::NoParticles {
             time: st.time,
@@ -559,6 +579,7 @@ fn step_impl<
     }
 
     // ---- 2. accelerations and continuity rate at level n -----------------------------
+    obs.enter(Stage::Neighbours);
     if !sc
         .lists
         .as_ref()
@@ -567,6 +588,7 @@ fn step_impl<
         let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
     }
+    obs.enter(Stage::Momentum);
     let lists = sc.lists.as_ref().expect("lists were just built");
     let f = &st.fluid;
     let walls = wall_parts::<D, WALLS>(sc, st);
@@ -751,6 +773,7 @@ fn step_impl<
         .collect();
 
     // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
+    obs.enter(Stage::Integrate);
     let kick = 0.5 * (dt + st.dt_prev);
     {
         let fl = &mut st.fluid;
@@ -777,6 +800,7 @@ fn step_impl<
         .collect();
     let mut exchange = crate::open::Exchange::default();
     if OPEN {
+        obs.enter(Stage::OpenBoundaries);
         if let Some(ob) = st.open.as_mut() {
             ob.drift(dt);
             exchange = ob.exchange(
@@ -790,6 +814,7 @@ fn step_impl<
             }
         }
         rebuild_open_grid::<D, OPEN>(sc, st);
+        obs.enter(Stage::Integrate);
     }
     let mut keep = vec![true; st.fluid.len()];
     let mut removed = 0u32;
@@ -816,7 +841,9 @@ fn step_impl<
         retain_vec(&mut rho_pred, &keep);
     }
     if BED {
+        obs.enter(Stage::Bed);
         let lost = interpolate_bed(sc, st);
+        obs.enter(Stage::Integrate);
         if !lost.is_empty() {
             let mut keep = vec![true; st.fluid.len()];
             for &i in &lost {
@@ -841,17 +868,21 @@ fn step_impl<
     if removed > 0 {
         sc.lists = None; // indices shifted
     }
-    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr);
+    obs.enter(Stage::Density);
+    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr, obs);
     if OPEN {
+        obs.enter(Stage::OpenBoundaries);
         let fl = &st.fluid;
         let t_new = if hits_target { target } else { st.time + dt };
         if let Some(ob) = st.open.as_mut() {
             ob.update(fl, t_new, p.g, p.rho_w);
         }
     }
+    obs.enter(Stage::Gradients);
     finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
 
     // ---- 6. time, counters, checks ---------------------------------------------------
+    obs.enter(Stage::Checks);
     st.step += 1;
     st.dt_prev = dt;
     let mut report = StepReport {
@@ -892,12 +923,15 @@ fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
 /// Per-particle depth solve from the starting densities `rho_start`: Newton–Raphson when
 /// `nr`, otherwise the predictor is final. Returns the largest iteration count and the number
 /// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
+/// Runs inside [`Stage::Density`]; list checks and builds are reported to `obs` as
+/// [`Stage::Neighbours`], followed by [`Stage::Density`] again.
 fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
     rho_start: &[f64],
     nr: bool,
+    obs: &mut dyn StageObserver,
 ) -> (u32, u32) {
     let f = &st.fluid;
     let h_start: Vec<f64> = (0..f.len())
@@ -905,12 +939,14 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
         .collect();
     // Lists from the previous step are reused while still valid (Verlet-style); results do
     // not depend on it, since every sum tests the exact kernel support.
+    obs.enter(Stage::Neighbours);
     let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
     if !nr {
         let lists = reused.unwrap_or_else(|| {
             let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
             NeighbourLists::build(&f.x, &reach)
         });
+        obs.enter(Stage::Density);
         sc.lists = Some(lists);
         st.fluid.rho.copy_from_slice(rho_start);
         st.fluid.h = h_start;
@@ -920,9 +956,14 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
     let walls = wall_parts::<D, WALLS>(sc, st);
     let open = open_parts::<D, OPEN>(sc, st);
     loop {
-        let lists = reused
-            .take()
-            .unwrap_or_else(|| NeighbourLists::build(&f.x, &reach));
+        let lists = match reused.take() {
+            Some(l) => l,
+            None => {
+                obs.enter(Stage::Neighbours);
+                NeighbourLists::build(&f.x, &reach)
+            }
+        };
+        obs.enter(Stage::Density);
         let dim = D as f64;
         let results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
             .into_par_iter()

@@ -1,0 +1,289 @@
+//! `spate-bench scene PATH`: run any job scene from t = 0 to its end (or `--end`), without
+//! writing any output of the scene, and report its throughput and per-stage times.
+//!
+//! Only the stepping loop is timed (not parsing or building the scene). Each step runs
+//! through [`spate_sph::Solver::step_observed`] with a [`StageClock`]. The figures are the
+//! steps, the particle-steps (Σ over steps of the particles at the start of the step), wall
+//! and process CPU seconds (`getrusage`, all threads), particle-steps per wall second and
+//! per CPU second, and the wall time per stage. The Fortran reference of issue 5 (Parma dam
+//! break without splitting: 67 CPU-s to 5 s, 8.8×10⁴ particle-steps per CPU-second) is
+//! printed next to them.
+
+use crate::cpu::{Elapsed, Stopwatch};
+use crate::report::{sci, write_csv, write_text, Table};
+use crate::stages::{self, StageClock};
+use anyhow::Context;
+use spate_scene::{Run, Scene, Simulation};
+use std::path::{Path, PathBuf};
+
+/// Options of the `scene` subcommand.
+pub struct Options {
+    /// The scene file.
+    pub path: PathBuf,
+    /// Worker threads (`None`: rayon's default, one per CPU).
+    pub threads: Option<usize>,
+    /// Stop at this simulated time instead of the scene's end.
+    pub end: Option<f64>,
+    /// Folder for `scene-NAME-tN.md` and `.csv`.
+    pub out: PathBuf,
+}
+
+/// The Fortran reference figures of issue 5 (Parma, no splitting, to 5 s).
+const FORTRAN_CPU_S: f64 = 67.0;
+const FORTRAN_RATE: f64 = 8.8e4;
+
+/// What one run measured.
+struct Outcome {
+    particles_start: usize,
+    particles_end: usize,
+    steps: u64,
+    particle_steps: u64,
+    nr_not_converged: u64,
+    removed: u64,
+    t_end: f64,
+    time: Elapsed,
+    stages: StageClock,
+}
+
+fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
+    let mut o = Outcome {
+        particles_start: run.state.fluid.len(),
+        particles_end: 0,
+        steps: 0,
+        particle_steps: 0,
+        nr_not_converged: 0,
+        removed: 0,
+        t_end: 0.0,
+        time: Elapsed::default(),
+        stages: StageClock::default(),
+    };
+    let clock = Stopwatch::start();
+    loop {
+        o.particle_steps += run.state.fluid.len() as u64;
+        let report = run
+            .solver
+            .step_observed(&mut run.state, &mut o.stages)
+            .with_context(|| format!("step {} failed", run.state.step))?;
+        o.steps += 1;
+        o.nr_not_converged += u64::from(report.nr_not_converged);
+        o.removed += u64::from(report.removed);
+        if report.finished {
+            break;
+        }
+    }
+    o.time = clock.elapsed();
+    o.particles_end = run.state.fluid.len();
+    o.t_end = run.state.time;
+    Ok(o)
+}
+
+/// Run the scene benchmark and write its files.
+pub fn run(opts: &Options) -> anyhow::Result<()> {
+    let mut scene = Scene::from_path(&opts.path)
+        .with_context(|| format!("cannot load the scene {}", opts.path.display()))?;
+    if let Some(end) = opts.end {
+        if !(end.is_finite() && end > 0.0) {
+            anyhow::bail!("--end must be a positive number of seconds, not {end}");
+        }
+        scene.time.end = end;
+    }
+    let base = opts
+        .path
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = opts.threads {
+            b = b.num_threads(n);
+        }
+        b.build()?
+    };
+    let threads = pool.current_num_threads();
+    println!(
+        "scene benchmark: {} ({}), {threads} thread(s), t = 0 → {} s, no output files",
+        scene.name,
+        opts.path.display(),
+        scene.time.end
+    );
+    let o = pool.install(|| -> anyhow::Result<Outcome> {
+        let built = Stopwatch::start();
+        let sim = scene
+            .build(&base)
+            .with_context(|| format!("cannot build the scene {}", opts.path.display()))?;
+        eprintln!("  built in {:.2} s; stepping ...", built.elapsed().wall);
+        match sim {
+            Simulation::D1(mut r) => step_to_end(&mut r),
+            Simulation::D2(mut r) => step_to_end(&mut r),
+        }
+    })?;
+
+    let rate = o.particle_steps as f64 / o.time.wall;
+    let rate_cpu = o.particle_steps as f64 / o.time.cpu;
+    let mut summary = Table::new(&[
+        "scene",
+        "threads",
+        "t end s",
+        "particles (start → end)",
+        "steps",
+        "particle-steps",
+        "wall s",
+        "CPU s",
+        "p-steps/s",
+        "p-steps/CPU-s",
+        "cores used",
+        "× Fortran per CPU-s",
+        "NR fails",
+        "removed",
+    ]);
+    summary.push(vec![
+        scene.name.clone(),
+        threads.to_string(),
+        format!("{:.3}", o.t_end),
+        format!("{} → {}", o.particles_start, o.particles_end),
+        o.steps.to_string(),
+        o.particle_steps.to_string(),
+        format!("{:.3}", o.time.wall),
+        format!("{:.3}", o.time.cpu),
+        sci(rate),
+        sci(rate_cpu),
+        format!("{:.2}", o.time.cpu / o.time.wall),
+        format!("{:.2}", rate_cpu / FORTRAN_RATE),
+        o.nr_not_converged.to_string(),
+        o.removed.to_string(),
+    ]);
+    let cols = stages::columns([&o.stages]);
+    let total = o.stages.total_wall();
+    let mut st = Table::new(&["stage", "wall s", "% of step", "CPU s", "cores used"]);
+    for s in &cols {
+        let (w, c) = (o.stages.wall[s.index()], o.stages.cpu[s.index()]);
+        st.push(vec![
+            s.name().to_string(),
+            format!("{w:.3}"),
+            format!("{:.1}", 100.0 * w / total),
+            format!("{c:.3}"),
+            format!("{:.2}", c / w),
+        ]);
+    }
+    st.push(vec![
+        "step (all stages)".into(),
+        format!("{total:.3}"),
+        "100.0".into(),
+        format!("{:.3}", o.stages.total_cpu()),
+        format!("{:.2}", o.stages.total_cpu() / total),
+    ]);
+    let notes = format!(
+        "Only the stepping loop is timed; no output is written. Reference (issue 5): the SWE-SPHysics \
+         Fortran runs the Parma dam break without splitting to 5 s in {FORTRAN_CPU_S} CPU-seconds, \
+         {} particle-steps per CPU-second (one core, walls and NR every step); aim 2× per core ({}).\n",
+        sci(FORTRAN_RATE),
+        sci(2.0 * FORTRAN_RATE)
+    );
+    println!();
+    print!("{}", summary.to_text());
+    println!();
+    println!("Time per stage:");
+    print!("{}", st.to_text());
+    println!();
+    print!("{notes}");
+
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let stem = format!("scene-{}-t{threads}", scene.name);
+    let md = format!(
+        "Scene benchmark: {} ({} thread(s), to {} s)\n\n{}\nTime per stage:\n\n{}\n{}",
+        scene.name,
+        threads,
+        o.t_end,
+        summary.to_markdown(),
+        st.to_markdown(),
+        notes
+    );
+    write_text(&opts.out.join(format!("{stem}.md")), &md)?;
+    let mut header: Vec<String> = [
+        "scene",
+        "threads",
+        "t_end_s",
+        "particles_start",
+        "particles_end",
+        "steps",
+        "particle_steps",
+        "wall_s",
+        "cpu_s",
+        "particle_steps_per_s",
+        "particle_steps_per_cpu_s",
+        "nr_not_converged",
+        "removed",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect();
+    header.extend(stages::csv_header());
+    let mut row = vec![
+        scene.name.clone(),
+        threads.to_string(),
+        format!("{}", o.t_end),
+        o.particles_start.to_string(),
+        o.particles_end.to_string(),
+        o.steps.to_string(),
+        o.particle_steps.to_string(),
+        format!("{:.6}", o.time.wall),
+        format!("{:.6}", o.time.cpu),
+        format!("{rate:.6e}"),
+        format!("{rate_cpu:.6e}"),
+        o.nr_not_converged.to_string(),
+        o.removed.to_string(),
+    ];
+    row.extend(stages::csv_cells(&o.stages));
+    let header_ref: Vec<&str> = header.iter().map(String::as_str).collect();
+    write_csv(&opts.out.join(format!("{stem}.csv")), &header_ref, &[row])?;
+    println!(
+        "wrote {} and {}",
+        opts.out.join(format!("{stem}.md")).display(),
+        opts.out.join(format!("{stem}.csv")).display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bad_end_time_and_a_missing_scene_are_errors_not_panics() {
+        let jobs = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"));
+        let out = std::env::temp_dir().join("spate-bench-scene-test");
+        let bad_end = Options {
+            path: jobs.join("dam-break-1d-wet.json"),
+            threads: Some(1),
+            end: Some(-1.0),
+            out: out.clone(),
+        };
+        assert!(run(&bad_end).is_err());
+        let missing = Options {
+            path: jobs.join("no-such-scene.json"),
+            threads: Some(1),
+            end: None,
+            out: out.clone(),
+        };
+        let e = run(&missing).unwrap_err();
+        assert!(format!("{e:#}").contains("no-such-scene"));
+    }
+
+    #[test]
+    fn a_short_run_writes_its_tables() {
+        let jobs = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"));
+        let out = std::env::temp_dir().join(format!("spate-bench-scene-{}", std::process::id()));
+        let opts = Options {
+            path: jobs.join("dam-break-1d-wet.json"),
+            threads: Some(1),
+            end: Some(2.0),
+            out: out.clone(),
+        };
+        run(&opts).unwrap();
+        let md = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.md")).unwrap();
+        assert!(md.contains("momentum") && md.contains("density"));
+        let csv = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 2);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}

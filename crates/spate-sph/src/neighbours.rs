@@ -1,9 +1,11 @@
-//! Neighbour search: a uniform cell grid plus a short list of "large-h" particles, and
-//! per-particle neighbour lists sorted by index.
+//! Neighbour search: uniform cell grids, one per level of smoothing length, plus a short
+//! list of "large-h" particles, and per-particle neighbour lists sorted by index.
 //!
-//! Cells are sized from a high order statistic of `h`, not from the maximum: a few near-dry
-//! particles whose `h` has grown 30–200× (SCHEME.md pitfall 2) are kept on a separate list
-//! that every query scans, so they no longer inflate the cells of everyone else. Each
+//! Cells are not sized from the largest `h`: particles are split into levels by reach (cell
+//! sides growing by 2 from the 75th percentile), each with its own grid, and a level with
+//! only a few particles (e.g. near-dry particles whose `h` has grown 30–200×, SCHEME.md
+//! pitfall 2) is a flat list that every query scans, so they no longer inflate the cells of
+//! everyone else. Each
 //! particle's list is sorted by neighbour index, so sums over it have one fixed order whatever
 //! the grid or the thread count — the property bit-identical resume and thread-count
 //! independence rest on.
@@ -30,12 +32,27 @@ pub struct CellGrid<const D: usize> {
 impl<const D: usize> CellGrid<D> {
     /// Build a grid of cells of side (at least) `cell` over the points `x`.
     pub fn build(x: &[Vector<D>], cell: f64) -> Self {
-        let mut lo = Vector::<D>::repeat(f64::INFINITY);
-        let mut hi = Vector::<D>::repeat(f64::NEG_INFINITY);
-        for p in x {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+        // bounding box: a min/max reduction, exact in any order
+        let (mut lo, mut hi) = x
+            .par_iter()
+            .fold(
+                || {
+                    (
+                        Vector::<D>::repeat(f64::INFINITY),
+                        Vector::<D>::repeat(f64::NEG_INFINITY),
+                    )
+                },
+                |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+            )
+            .reduce(
+                || {
+                    (
+                        Vector::<D>::repeat(f64::INFINITY),
+                        Vector::<D>::repeat(f64::NEG_INFINITY),
+                    )
+                },
+                |a, b| (a.0.inf(&b.0), a.1.sup(&b.1)),
+            );
         if x.is_empty() {
             lo = Vector::<D>::zeros();
             hi = Vector::<D>::zeros();
@@ -61,7 +78,7 @@ impl<const D: usize> CellGrid<D> {
         }
         let ncell: usize = dims.iter().product();
         let cell_of: Vec<u32> = x
-            .iter()
+            .par_iter()
             .map(|p| Self::linear(&dims, &Self::coords(&lo, cell, &dims, p)) as u32)
             .collect();
         let mut start = vec![0u32; ncell + 1];
@@ -152,6 +169,107 @@ impl<const D: usize> CellGrid<D> {
     }
 }
 
+/// One level of the search: a grid over the particles whose `2·reach` is at most `cell`.
+struct Level<const D: usize> {
+    grid: CellGrid<D>,
+    /// Largest `2·reach` of the level's particles (every query scans at least this far).
+    cell: f64,
+    /// Global index of each grid point; `None` when the level holds every particle in order.
+    members: Option<Vec<u32>>,
+}
+
+/// The particles split by reach into levels whose cell sides grow by 2: level 0 holds those
+/// with `2·reach ≤ c0` (`c0` from the 75th percentile of the reach), level `k` those with
+/// `c0·2^(k−1) < 2·reach ≤ c0·2^k`. Each level has a grid fitted to its own largest reach,
+/// so the cells everyone scans are not inflated by the few particles with a large `h`
+/// (near-dry particles at a front, SCHEME.md pitfall 2); levels above 0 with at most
+/// `MAX_LARGE` particles are scanned as one flat list. A scene with a uniform `h` has one
+/// level, one grid of cells `2·reach`.
+struct Levels<const D: usize> {
+    grids: Vec<Level<D>>,
+    flat: Vec<u32>,
+}
+
+/// Quantile of the reach that sizes the cells of level 0.
+const LEVEL0_QUANTILE: f64 = 0.75;
+/// Highest level (cell side `c0·2^MAX_LEVEL`; anything larger lands there too).
+const MAX_LEVEL: usize = 24;
+
+impl<const D: usize> Levels<D> {
+    fn new(x: &[Vector<D>], reach: &[f64]) -> Self {
+        let n = x.len();
+        let mut sorted: Vec<f64> = reach.to_vec();
+        let pivot = ((n - 1) as f64 * LEVEL0_QUANTILE) as usize;
+        let (_, q, _) = sorted.select_nth_unstable_by(pivot, |a, b| a.total_cmp(b));
+        let c0 = 2.0 * *q;
+        let level_of = |r: f64| -> usize {
+            let s = 2.0 * r;
+            if !(c0 > 0.0 && c0.is_finite()) || s <= c0 || s.is_nan() {
+                0
+            } else {
+                ((s / c0).log2().ceil().max(1.0) as usize).min(MAX_LEVEL)
+            }
+        };
+        let level: Vec<u8> = reach.par_iter().map(|&r| level_of(r) as u8).collect();
+        let top = level.par_iter().copied().max().unwrap_or(0) as usize;
+        if top == 0 {
+            let cell = reach.par_iter().map(|r| 2.0 * r).reduce(|| 0.0, f64::max);
+            return Levels {
+                grids: vec![Level {
+                    grid: CellGrid::build(x, cell),
+                    cell,
+                    members: None,
+                }],
+                flat: Vec::new(),
+            };
+        }
+        let mut grids = Vec::new();
+        let mut flat = Vec::new();
+        for k in 0..=top {
+            let members: Vec<u32> = (0..n as u32)
+                .into_par_iter()
+                .filter(|&j| level[j as usize] as usize == k)
+                .collect();
+            if members.is_empty() {
+                continue;
+            }
+            if k > 0 && members.len() <= MAX_LARGE {
+                flat.extend_from_slice(&members);
+                continue;
+            }
+            let cell = members
+                .par_iter()
+                .map(|&j| 2.0 * reach[j as usize])
+                .reduce(|| 0.0, f64::max);
+            let pos: Vec<Vector<D>> = members.par_iter().map(|&j| x[j as usize]).collect();
+            grids.push(Level {
+                grid: CellGrid::build(&pos, cell),
+                cell,
+                members: Some(members),
+            });
+        }
+        flat.sort_unstable();
+        Levels { grids, flat }
+    }
+
+    /// Call `f(j)` for a superset of the particles `j` with `r_ij < 2·max(reach_i, reach_j)`,
+    /// `ri` being the query particle's reach: on each level, every particle within
+    /// `max(2·ri, cell)`, and every particle of the flat list.
+    #[inline]
+    fn for_each_candidate(&self, xi: &Vector<D>, ri: f64, mut f: impl FnMut(usize)) {
+        for lv in &self.grids {
+            let radius = (2.0 * ri).max(lv.cell);
+            match &lv.members {
+                None => lv.grid.for_each_candidate(xi, radius, &mut f),
+                Some(m) => lv.grid.for_each_candidate(xi, radius, |l| f(m[l] as usize)),
+            }
+        }
+        for &j in &self.flat {
+            f(j as usize);
+        }
+    }
+}
+
 /// Per-particle neighbour lists in compressed rows, each row sorted by neighbour index.
 #[derive(Default)]
 pub struct NeighbourLists {
@@ -179,18 +297,7 @@ impl NeighbourLists {
                 anchor: Vec::new(),
             };
         }
-        // Cell side from a high order statistic of the reach, so that at most MAX_LARGE
-        // particles are "large" (scanned by everyone) instead of inflating every cell.
-        let k_large = MAX_LARGE.min(n / 50);
-        let mut sorted: Vec<f64> = reach.to_vec();
-        let pivot = n - 1 - k_large;
-        let (_, typical, _) = sorted.select_nth_unstable_by(pivot, |a, b| a.total_cmp(b));
-        let grid = CellGrid::build(x, 2.0 * *typical);
-        let cell = grid.cell();
-        let large: Vec<u32> = (0..n)
-            .filter(|&j| 2.0 * reach[j] > cell)
-            .map(|j| j as u32)
-            .collect();
+        let levels = Levels::new(x, reach);
         // Chunks of particles fill one buffer each (few allocations); concatenated in chunk
         // order, so the result does not depend on the thread count.
         const CHUNK: usize = 512;
@@ -211,10 +318,7 @@ impl NeighbourLists {
                             }
                         }
                     };
-                    grid.for_each_candidate(xi, 2.0 * ri, &mut test);
-                    for &j in &large {
-                        test(j as usize);
-                    }
+                    levels.for_each_candidate(xi, ri, &mut test);
                     let row = &mut buf[start..];
                     row.sort_unstable();
                     // a large-h particle can be found both in a cell and on the large list
@@ -234,19 +338,34 @@ impl NeighbourLists {
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0u32);
         let mut total = 0u32;
-        let mut indices = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
-        for (counts, buf) in chunks {
+        for (counts, _) in &chunks {
             for c in counts {
                 total += c;
                 offsets.push(total);
             }
-            indices.extend_from_slice(&buf);
         }
+        // concatenate the chunk buffers in chunk order, copying in parallel
+        let mut indices = vec![0u32; total as usize];
+        let mut parts: Vec<(&mut [u32], &[u32])> = Vec::with_capacity(chunks.len());
+        let mut rest = &mut indices[..];
+        for (_, buf) in &chunks {
+            let (head, tail) = rest.split_at_mut(buf.len());
+            parts.push((head, buf));
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(dst, src)| dst.copy_from_slice(src));
+        let mut anchor = vec![0.0; D * n];
+        anchor
+            .par_chunks_mut(D)
+            .zip(x.par_iter())
+            .for_each(|(a, p)| a.copy_from_slice(p.as_slice()));
         NeighbourLists {
             offsets,
             indices,
             reach: reach.to_vec(),
-            anchor: x.iter().flat_map(|p| p.iter().copied()).collect(),
+            anchor,
         }
     }
 
@@ -319,6 +438,34 @@ mod tests {
         reach[17] = 1.5; // a near-dry particle with a huge h
         reach[300] = 0.6;
         let lists = NeighbourLists::build(&x, &reach);
+        for i in 0..x.len() {
+            let want: Vec<u32> = (0..x.len())
+                .filter(|&j| j != i && (x[i] - x[j]).norm() < 2.0 * reach[i].max(reach[j]))
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(lists.of(i), &want[..], "row {i}");
+        }
+    }
+
+    #[test]
+    fn lists_match_brute_force_with_many_levels_of_h() {
+        // reach from 0.05 to ~0.9 over the box, like a front of near-dry particles: several
+        // levels with their own grids, and a flat list for the largest
+        let mut x = Vec::new();
+        let mut reach = Vec::new();
+        for i in 0..60 {
+            for j in 0..40 {
+                let (a, b) = (i as f64 * 0.05, j as f64 * 0.05);
+                x.push(Vector::<2>::new(a + 0.007 * (j % 3) as f64, b));
+                let e = (a / 3.0).powi(4);
+                reach.push(0.06 * (1.0 + 14.0 * e));
+            }
+        }
+        reach[5] = 2.0;
+        let lists = NeighbourLists::build(&x, &reach);
+        let levels = Levels::new(&x, &reach);
+        assert!(levels.grids.len() >= 3, "{} grids", levels.grids.len());
+        assert!(!levels.flat.is_empty());
         for i in 0..x.len() {
             let want: Vec<u32> = (0..x.len())
                 .filter(|&j| j != i && (x[i] - x[j]).norm() < 2.0 * reach[i].max(reach[j]))

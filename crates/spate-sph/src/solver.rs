@@ -585,7 +585,7 @@ fn step_impl<
         .as_ref()
         .is_some_and(|l| l.valid_for(&st.fluid.x, &st.fluid.h))
     {
-        let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
+        let reach: Vec<f64> = st.fluid.h.par_iter().map(|h| h * REACH_MARGIN).collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
     }
     obs.enter(Stage::Momentum);
@@ -776,28 +776,37 @@ fn step_impl<
     obs.enter(Stage::Integrate);
     let kick = 0.5 * (dt + st.dt_prev);
     {
+        // per particle and independent: parallel, same bits for any thread count
         let fl = &mut st.fluid;
-        for (i, (a, _, k)) in rates.iter().enumerate() {
-            if FRIC {
-                // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
-                let vh = (fl.v_half[i] + a * kick) / (1.0 + kick * k);
-                fl.v_half[i] = vh;
-                fl.v[i] = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
-            } else {
-                let vh = fl.v_half[i] + a * kick;
-                fl.v_half[i] = vh;
-                fl.v[i] = vh + a * (0.5 * dt);
-            }
-            fl.x[i] += fl.v_half[i] * dt;
-        }
+        (
+            fl.v_half.par_iter_mut(),
+            fl.v.par_iter_mut(),
+            fl.x.par_iter_mut(),
+        )
+            .into_par_iter()
+            .zip(rates.par_iter())
+            .for_each(|((v_half, v, x), (a, _, k))| {
+                if FRIC {
+                    // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
+                    let vh = (*v_half + a * kick) / (1.0 + kick * k);
+                    *v_half = vh;
+                    *v = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
+                } else {
+                    let vh = *v_half + a * kick;
+                    *v_half = vh;
+                    *v = vh + a * (0.5 * dt);
+                }
+                *x += *v_half * dt;
+            });
     }
-    let ar: Vec<f64> = rates.iter().map(|r| r.1).collect();
-    drop(rates);
 
     // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
-    let mut rho_pred: Vec<f64> = (0..st.fluid.len())
-        .map(|i| st.fluid.rho[i] * (dt * ar[i]).exp())
+    let mut rho_pred: Vec<f64> = rates
+        .par_iter()
+        .zip(st.fluid.rho.par_iter())
+        .map(|(r, rho)| rho * (dt * r.1).exp())
         .collect();
+    drop(rates);
     let mut exchange = crate::open::Exchange::default();
     if OPEN {
         obs.enter(Stage::OpenBoundaries);
@@ -816,27 +825,29 @@ fn step_impl<
         rebuild_open_grid::<D, OPEN>(sc, st);
         obs.enter(Stage::Integrate);
     }
-    let mut keep = vec![true; st.fluid.len()];
-    let mut removed = 0u32;
-    for i in 0..st.fluid.len() {
-        let x = &st.fluid.x[i];
-        let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
-        let cause = if outside {
-            Some(RemovalCause::LeftDomain)
-        } else if h_of_rho::<D>(st.fluid.h0[i], st.fluid.rho0[i], rho_pred[i])
-            > p.h_cap_factor * st.fluid.h0[i]
-        {
-            Some(RemovalCause::HCap)
-        } else {
-            None
-        };
-        if let Some(c) = cause {
+    let f = &st.fluid;
+    // the tests run in parallel; the ledger is then written in index order, as before
+    let gone: Vec<(usize, RemovalCause)> = (0..f.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let x = &f.x[i];
+            let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
+            if outside {
+                Some((i, RemovalCause::LeftDomain))
+            } else if h_of_rho::<D>(f.h0[i], f.rho0[i], rho_pred[i]) > p.h_cap_factor * f.h0[i] {
+                Some((i, RemovalCause::HCap))
+            } else {
+                None
+            }
+        })
+        .collect();
+    let mut removed = gone.len() as u32;
+    if removed > 0 {
+        let mut keep = vec![true; st.fluid.len()];
+        for &(i, c) in &gone {
             keep[i] = false;
             st.ledger.record(c, st.fluid.mass[i]);
-            removed += 1;
         }
-    }
-    if removed > 0 {
         st.fluid.retain(&keep);
         retain_vec(&mut rho_pred, &keep);
     }
@@ -935,6 +946,7 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
 ) -> (u32, u32) {
     let f = &st.fluid;
     let h_start: Vec<f64> = (0..f.len())
+        .into_par_iter()
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho_start[i]))
         .collect();
     // Lists from the previous step are reused while still valid (Verlet-style); results do
@@ -943,7 +955,7 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
     let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
     if !nr {
         let lists = reused.unwrap_or_else(|| {
-            let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+            let reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
             NeighbourLists::build(&f.x, &reach)
         });
         obs.enter(Stage::Density);
@@ -952,7 +964,7 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
         st.fluid.h = h_start;
         return (0, 0);
     }
-    let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+    let mut reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
     let walls = wall_parts::<D, WALLS>(sc, st);
     let open = open_parts::<D, OPEN>(sc, st);
     loop {
@@ -1039,23 +1051,28 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
             })
             .collect();
         // the lists must have covered every iterate's support, not only the final one
-        let peaks: Vec<f64> = results.iter().map(|r| r.4).collect();
+        let peaks: Vec<f64> = results.par_iter().map(|r| r.4).collect();
         if lists.valid_for(&f.x, &peaks) {
-            let mut nmax = 0;
-            let mut fails = 0;
-            for (i, (rho, h, it, ok, _)) in results.into_iter().enumerate() {
-                st.fluid.rho[i] = rho;
-                st.fluid.h[i] = h;
-                nmax = nmax.max(it);
-                fails += u32::from(!ok);
-            }
+            // write back in parallel; the reductions are a max and an integer count (exact)
+            let fl = &mut st.fluid;
+            let (nmax, fails) = fl
+                .rho
+                .par_iter_mut()
+                .zip(fl.h.par_iter_mut())
+                .zip(results.par_iter())
+                .map(|((rho, h), r)| {
+                    *rho = r.0;
+                    *h = r.1;
+                    (r.2, u32::from(!r.3))
+                })
+                .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
             sc.lists = Some(lists);
             return (nmax, fails);
         }
         // some h grew past the lists' reach: widen and redo from the same start (deterministic)
-        for (r, h) in reach.iter_mut().zip(&peaks) {
+        reach.par_iter_mut().zip(&peaks).for_each(|(r, h)| {
             *r = r.max(h * REACH_MARGIN);
-        }
+        });
     }
 }
 
@@ -1150,20 +1167,29 @@ fn finish_density<
             (alpha, (gv, gd))
         })
         .collect();
+    // written back in parallel (per particle, no reduction)
     let fl = &mut st.fluid;
-    fl.alpha.clear();
+    let n = out.len();
+    fl.alpha.resize(n, 0.0);
     if MUSCL {
-        fl.grad_v.clear();
-        fl.grad_d.clear();
-    }
-    for (a, (gv, gd)) in out {
-        fl.alpha.push(a);
-        if MUSCL {
-            fl.grad_v.push(gv);
-            if S::RIEMANN {
-                fl.grad_d.push(gd);
-            }
+        fl.grad_v.resize(n, Matrix::<D>::zeros());
+        fl.grad_d
+            .resize(if S::RIEMANN { n } else { 0 }, Vector::<D>::zeros());
+        let dst = (fl.alpha.par_iter_mut(), fl.grad_v.par_iter_mut());
+        dst.into_par_iter()
+            .zip(out.par_iter())
+            .for_each(|((a, v), (oa, (ov, _)))| (*a, *v) = (*oa, *ov));
+        if S::RIEMANN {
+            fl.grad_d
+                .par_iter_mut()
+                .zip(out.par_iter())
+                .for_each(|(d, (_, (_, od)))| *d = *od);
         }
+    } else {
+        fl.alpha
+            .par_iter_mut()
+            .zip(out.par_iter())
+            .for_each(|(a, (oa, _))| *a = *oa);
     }
 }
 

@@ -5,9 +5,10 @@
 //! through [`spate_sph::Solver::step_observed`] with a [`StageClock`]. The figures are the
 //! steps, the particle-steps (Σ over steps of the particles at the start of the step), wall
 //! and process CPU seconds (`getrusage`, all threads), particle-steps per wall second and
-//! per CPU second, and the wall time per stage. The Fortran reference of issue 5 (Parma dam
-//! break without splitting: 67 CPU-s to 5 s, 8.8×10⁴ particle-steps per CPU-second) is
-//! printed next to them.
+//! per CPU second, the wall time per stage and a hash of the final state (equal across
+//! thread counts and builds when the results are the same bits). The Fortran reference of
+//! issue 5 (Parma dam break without splitting: 67 CPU-s to 5 s, 8.8×10⁴ particle-steps per
+//! CPU-second) is printed next to them.
 
 use crate::cpu::{Elapsed, Stopwatch};
 use crate::report::{sci, write_csv, write_text, Table};
@@ -43,6 +44,31 @@ struct Outcome {
     t_end: f64,
     time: Elapsed,
     stages: StageClock,
+    /// FNV-1a hash of the final state's bits (positions, velocities, depth, h, time), to
+    /// compare runs: the same for any thread count.
+    hash: u64,
+}
+
+/// FNV-1a over the bits of the fluid's positions, velocities (both levels), densities and
+/// smoothing lengths, and the time.
+fn state_hash<const D: usize>(st: &spate_sph::State<D>) -> u64 {
+    let f = &st.fluid;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: f64| {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for i in 0..f.len() {
+        f.x[i].iter().for_each(|&c| eat(c));
+        f.v[i].iter().for_each(|&c| eat(c));
+        f.v_half[i].iter().for_each(|&c| eat(c));
+        eat(f.rho[i]);
+        eat(f.h[i]);
+    }
+    eat(st.time);
+    h
 }
 
 fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
@@ -56,6 +82,7 @@ fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
         t_end: 0.0,
         time: Elapsed::default(),
         stages: StageClock::default(),
+        hash: 0,
     };
     let clock = Stopwatch::start();
     loop {
@@ -74,6 +101,7 @@ fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
     o.time = clock.elapsed();
     o.particles_end = run.state.fluid.len();
     o.t_end = run.state.time;
+    o.hash = state_hash(&run.state);
     Ok(o)
 }
 
@@ -134,6 +162,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         "× Fortran per CPU-s",
         "NR fails",
         "removed",
+        "state hash",
     ]);
     summary.push(vec![
         scene.name.clone(),
@@ -150,6 +179,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         format!("{:.2}", rate_cpu / FORTRAN_RATE),
         o.nr_not_converged.to_string(),
         o.removed.to_string(),
+        format!("{:016x}", o.hash),
     ]);
     let cols = stages::columns([&o.stages]);
     let total = o.stages.total_wall();
@@ -213,6 +243,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         "particle_steps_per_cpu_s",
         "nr_not_converged",
         "removed",
+        "state_hash",
     ]
     .into_iter()
     .map(String::from)
@@ -232,6 +263,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         format!("{rate_cpu:.6e}"),
         o.nr_not_converged.to_string(),
         o.removed.to_string(),
+        format!("{:016x}", o.hash),
     ];
     row.extend(stages::csv_cells(&o.stages));
     let header_ref: Vec<&str> = header.iter().map(String::as_str).collect();

@@ -2,7 +2,7 @@
 //! list of "large-h" particles, and per-particle neighbour lists sorted by index.
 //!
 //! Cells are not sized from the largest `h`: particles are split into levels by reach (cell
-//! sides growing by 2 from the 75th percentile), each with its own grid, and a level with
+//! sides growing by 2 from 1.5 × the 75th percentile), each with its own grid, and a level with
 //! only a few particles (e.g. near-dry particles whose `h` has grown 30–200×, SCHEME.md
 //! pitfall 2) is a flat list that every query scans, so they no longer inflate the cells of
 //! everyone else. Each
@@ -179,7 +179,8 @@ struct Level<const D: usize> {
 }
 
 /// The particles split by reach into levels whose cell sides grow by 2: level 0 holds those
-/// with `2·reach ≤ c0` (`c0` from the 75th percentile of the reach), level `k` those with
+/// with `2·reach ≤ c0` (`c0` is 1.5 × twice the 75th percentile of the reach, so that a
+/// nearly uniform `h` stays on one level), level `k` those with
 /// `c0·2^(k−1) < 2·reach ≤ c0·2^k`. Each level has a grid fitted to its own largest reach,
 /// so the cells everyone scans are not inflated by the few particles with a large `h`
 /// (near-dry particles at a front, SCHEME.md pitfall 2); levels above 0 with at most
@@ -192,6 +193,9 @@ struct Levels<const D: usize> {
 
 /// Quantile of the reach that sizes the cells of level 0.
 const LEVEL0_QUANTILE: f64 = 0.75;
+/// Level 0 takes reaches up to this factor above the quantile: with a nearly uniform `h`
+/// (small variations from the depth solve) a second level would only double the cell visits.
+const LEVEL0_SLACK: f64 = 1.5;
 /// Highest level (cell side `c0·2^MAX_LEVEL`; anything larger lands there too).
 const MAX_LEVEL: usize = 24;
 
@@ -201,7 +205,7 @@ impl<const D: usize> Levels<D> {
         let mut sorted: Vec<f64> = reach.to_vec();
         let pivot = ((n - 1) as f64 * LEVEL0_QUANTILE) as usize;
         let (_, q, _) = sorted.select_nth_unstable_by(pivot, |a, b| a.total_cmp(b));
-        let c0 = 2.0 * *q;
+        let c0 = 2.0 * *q * LEVEL0_SLACK;
         let level_of = |r: f64| -> usize {
             let s = 2.0 * r;
             if !(c0 > 0.0 && c0.is_finite()) || s <= c0 || s.is_nan() {
@@ -464,7 +468,7 @@ mod tests {
         reach[5] = 2.0;
         let lists = NeighbourLists::build(&x, &reach);
         let levels = Levels::new(&x, &reach);
-        assert!(levels.grids.len() >= 3, "{} grids", levels.grids.len());
+        assert!(levels.grids.len() >= 2, "{} grids", levels.grids.len());
         assert!(!levels.flat.is_empty());
         for i in 0..x.len() {
             let want: Vec<u32> = (0..x.len())

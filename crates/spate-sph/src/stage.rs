@@ -165,6 +165,7 @@ mod tests {
             fluid: f,
             bottom: None,
             walls: None,
+            open: None,
             flat_elevation: 0.0,
             time: 0.0,
             step: 0,

@@ -8,6 +8,7 @@ use crate::model::{
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
 use crate::params::{Params, Stabilisation};
+use crate::stage::{NoObserver, Stage, StageObserver};
 use crate::state::{Matrix, RemovalCause, State, Vector};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -88,8 +89,12 @@ pub struct StepReport {
     pub finished: bool,
 }
 
-type StepFn<const D: usize> =
-    fn(&mut Scratch<D>, &Params, &mut State<D>) -> Result<StepReport, NumericalError>;
+type StepFn<const D: usize> = fn(
+    &mut Scratch<D>,
+    &Params,
+    &mut State<D>,
+    &mut dyn StageObserver,
+) -> Result<StepReport, NumericalError>;
 
 /// Caches that are derived from the state and never need checkpointing.
 struct Scratch<const D: usize> {
@@ -270,7 +275,20 @@ impl<const D: usize> Solver<D> {
 
     /// Advance one step; the step is cut to land exactly on the next output time or the end.
     pub fn step(&mut self, state: &mut State<D>) -> Result<StepReport, NumericalError> {
-        (self.step_fn)(&mut self.scratch, &self.params, state)
+        self.step_observed(state, &mut NoObserver)
+    }
+
+    /// [`Solver::step`], telling `observer` when each [`Stage`] begins and, last, calling
+    /// [`StageObserver::end_step`] (also when the step fails). The results are the same bits
+    /// as `step`'s: the observer only costs a handful of dynamic calls per step.
+    pub fn step_observed(
+        &mut self,
+        state: &mut State<D>,
+        observer: &mut dyn StageObserver,
+    ) -> Result<StepReport, NumericalError> {
+        let r = (self.step_fn)(&mut self.scratch, &self.params, state, observer);
+        observer.end_step();
+        r
     }
 
     /// The time of output `k` (exact `k·interval`, never an accumulated sum).
@@ -471,7 +489,9 @@ fn step_impl<
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
+    obs: &mut dyn StageObserver,
 ) -> Result<StepReport, NumericalError> {
+    obs.enter(Stage::TimeStep);
     if st.fluid.is_empty() {
         return Err(NumericalError::NoParticles {
             time: st.time,
@@ -561,14 +581,16 @@ fn step_impl<
     }
 
     // ---- 2. accelerations and continuity rate at level n -----------------------------
+    obs.enter(Stage::Neighbours);
     if !sc
         .lists
         .as_ref()
         .is_some_and(|l| l.valid_for(&st.fluid.x, &st.fluid.h))
     {
-        let reach: Vec<f64> = st.fluid.h.iter().map(|h| h * REACH_MARGIN).collect();
+        let reach: Vec<f64> = st.fluid.h.par_iter().map(|h| h * REACH_MARGIN).collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
     }
+    obs.enter(Stage::Momentum);
     let lists = sc.lists.as_ref().expect("lists were just built");
     let f = &st.fluid;
     let walls = wall_parts::<D, WALLS>(sc, st);
@@ -753,22 +775,31 @@ fn step_impl<
         .collect();
 
     // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
+    obs.enter(Stage::Integrate);
     let kick = 0.5 * (dt + st.dt_prev);
     {
+        // per particle and independent: parallel, same bits for any thread count
         let fl = &mut st.fluid;
-        for (i, (a, _, k)) in rates.iter().enumerate() {
-            if FRIC {
-                // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
-                let vh = (fl.v_half[i] + a * kick) / (1.0 + kick * k);
-                fl.v_half[i] = vh;
-                fl.v[i] = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
-            } else {
-                let vh = fl.v_half[i] + a * kick;
-                fl.v_half[i] = vh;
-                fl.v[i] = vh + a * (0.5 * dt);
-            }
-            fl.x[i] += fl.v_half[i] * dt;
-        }
+        (
+            fl.v_half.par_iter_mut(),
+            fl.v.par_iter_mut(),
+            fl.x.par_iter_mut(),
+        )
+            .into_par_iter()
+            .zip(rates.par_iter())
+            .for_each(|((v_half, v, x), (a, _, k))| {
+                if FRIC {
+                    // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
+                    let vh = (*v_half + a * kick) / (1.0 + kick * k);
+                    *v_half = vh;
+                    *v = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
+                } else {
+                    let vh = *v_half + a * kick;
+                    *v_half = vh;
+                    *v = vh + a * (0.5 * dt);
+                }
+                *x += *v_half * dt;
+            });
     }
     let mut wall_returns = 0u32;
     if let (true, Some(wl), Some(grid)) = (WALLS, st.walls.as_ref(), sc.wall_grid.as_ref()) {
@@ -791,15 +822,17 @@ fn step_impl<
             wall_returns += 1;
         }
     }
-    let ar: Vec<f64> = rates.iter().map(|r| r.1).collect();
-    drop(rates);
 
     // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
-    let mut rho_pred: Vec<f64> = (0..st.fluid.len())
-        .map(|i| st.fluid.rho[i] * (dt * ar[i]).exp())
+    let mut rho_pred: Vec<f64> = rates
+        .par_iter()
+        .zip(st.fluid.rho.par_iter())
+        .map(|(r, rho)| rho * (dt * r.1).exp())
         .collect();
+    drop(rates);
     let mut exchange = crate::open::Exchange::default();
     if OPEN {
+        obs.enter(Stage::OpenBoundaries);
         if let Some(ob) = st.open.as_mut() {
             ob.drift(dt);
             exchange = ob.exchange(
@@ -813,33 +846,38 @@ fn step_impl<
             }
         }
         rebuild_open_grid::<D, OPEN>(sc, st);
+        obs.enter(Stage::Integrate);
     }
-    let mut keep = vec![true; st.fluid.len()];
-    let mut removed = 0u32;
-    for i in 0..st.fluid.len() {
-        let x = &st.fluid.x[i];
-        let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
-        let cause = if outside {
-            Some(RemovalCause::LeftDomain)
-        } else if h_of_rho::<D>(st.fluid.h0[i], st.fluid.rho0[i], rho_pred[i])
-            > p.h_cap_factor * st.fluid.h0[i]
-        {
-            Some(RemovalCause::HCap)
-        } else {
-            None
-        };
-        if let Some(c) = cause {
+    let f = &st.fluid;
+    // the tests run in parallel; the ledger is then written in index order, as before
+    let gone: Vec<(usize, RemovalCause)> = (0..f.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let x = &f.x[i];
+            let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
+            if outside {
+                Some((i, RemovalCause::LeftDomain))
+            } else if h_of_rho::<D>(f.h0[i], f.rho0[i], rho_pred[i]) > p.h_cap_factor * f.h0[i] {
+                Some((i, RemovalCause::HCap))
+            } else {
+                None
+            }
+        })
+        .collect();
+    let mut removed = gone.len() as u32;
+    if removed > 0 {
+        let mut keep = vec![true; st.fluid.len()];
+        for &(i, c) in &gone {
             keep[i] = false;
             st.ledger.record(c, st.fluid.mass[i]);
-            removed += 1;
         }
-    }
-    if removed > 0 {
         st.fluid.retain(&keep);
         retain_vec(&mut rho_pred, &keep);
     }
     if BED {
+        obs.enter(Stage::Bed);
         let lost = interpolate_bed(sc, st);
+        obs.enter(Stage::Integrate);
         if !lost.is_empty() {
             let mut keep = vec![true; st.fluid.len()];
             for &i in &lost {
@@ -864,17 +902,21 @@ fn step_impl<
     if removed > 0 {
         sc.lists = None; // indices shifted
     }
-    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr);
+    obs.enter(Stage::Density);
+    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr, obs);
     if OPEN {
+        obs.enter(Stage::OpenBoundaries);
         let fl = &st.fluid;
         let t_new = if hits_target { target } else { st.time + dt };
         if let Some(ob) = st.open.as_mut() {
             ob.update(fl, t_new, p.g, p.rho_w);
         }
     }
+    obs.enter(Stage::Gradients);
     finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
 
     // ---- 6. time, counters, checks ---------------------------------------------------
+    obs.enter(Stage::Checks);
     st.step += 1;
     st.dt_prev = dt;
     let mut report = StepReport {
@@ -916,37 +958,48 @@ fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
 /// Per-particle depth solve from the starting densities `rho_start`: Newton–Raphson when
 /// `nr`, otherwise the predictor is final. Returns the largest iteration count and the number
 /// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
+/// Runs inside [`Stage::Density`]; list checks and builds are reported to `obs` as
+/// [`Stage::Neighbours`], followed by [`Stage::Density`] again.
 fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
     rho_start: &[f64],
     nr: bool,
+    obs: &mut dyn StageObserver,
 ) -> (u32, u32) {
     let f = &st.fluid;
     let h_start: Vec<f64> = (0..f.len())
+        .into_par_iter()
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho_start[i]))
         .collect();
     // Lists from the previous step are reused while still valid (Verlet-style); results do
     // not depend on it, since every sum tests the exact kernel support.
+    obs.enter(Stage::Neighbours);
     let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
     if !nr {
         let lists = reused.unwrap_or_else(|| {
-            let reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+            let reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
             NeighbourLists::build(&f.x, &reach)
         });
+        obs.enter(Stage::Density);
         sc.lists = Some(lists);
         st.fluid.rho.copy_from_slice(rho_start);
         st.fluid.h = h_start;
         return (0, 0);
     }
-    let mut reach: Vec<f64> = h_start.iter().map(|h| h * REACH_MARGIN).collect();
+    let mut reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
     let walls = wall_parts::<D, WALLS>(sc, st);
     let open = open_parts::<D, OPEN>(sc, st);
     loop {
-        let lists = reused
-            .take()
-            .unwrap_or_else(|| NeighbourLists::build(&f.x, &reach));
+        let lists = match reused.take() {
+            Some(l) => l,
+            None => {
+                obs.enter(Stage::Neighbours);
+                NeighbourLists::build(&f.x, &reach)
+            }
+        };
+        obs.enter(Stage::Density);
         let dim = D as f64;
         let results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
             .into_par_iter()
@@ -1022,23 +1075,28 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
             })
             .collect();
         // the lists must have covered every iterate's support, not only the final one
-        let peaks: Vec<f64> = results.iter().map(|r| r.4).collect();
+        let peaks: Vec<f64> = results.par_iter().map(|r| r.4).collect();
         if lists.valid_for(&f.x, &peaks) {
-            let mut nmax = 0;
-            let mut fails = 0;
-            for (i, (rho, h, it, ok, _)) in results.into_iter().enumerate() {
-                st.fluid.rho[i] = rho;
-                st.fluid.h[i] = h;
-                nmax = nmax.max(it);
-                fails += u32::from(!ok);
-            }
+            // write back in parallel; the reductions are a max and an integer count (exact)
+            let fl = &mut st.fluid;
+            let (nmax, fails) = fl
+                .rho
+                .par_iter_mut()
+                .zip(fl.h.par_iter_mut())
+                .zip(results.par_iter())
+                .map(|((rho, h), r)| {
+                    *rho = r.0;
+                    *h = r.1;
+                    (r.2, u32::from(!r.3))
+                })
+                .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
             sc.lists = Some(lists);
             return (nmax, fails);
         }
         // some h grew past the lists' reach: widen and redo from the same start (deterministic)
-        for (r, h) in reach.iter_mut().zip(&peaks) {
+        reach.par_iter_mut().zip(&peaks).for_each(|(r, h)| {
             *r = r.max(h * REACH_MARGIN);
-        }
+        });
     }
 }
 
@@ -1133,20 +1191,29 @@ fn finish_density<
             (alpha, (gv, gd))
         })
         .collect();
+    // written back in parallel (per particle, no reduction)
     let fl = &mut st.fluid;
-    fl.alpha.clear();
+    let n = out.len();
+    fl.alpha.resize(n, 0.0);
     if MUSCL {
-        fl.grad_v.clear();
-        fl.grad_d.clear();
-    }
-    for (a, (gv, gd)) in out {
-        fl.alpha.push(a);
-        if MUSCL {
-            fl.grad_v.push(gv);
-            if S::RIEMANN {
-                fl.grad_d.push(gd);
-            }
+        fl.grad_v.resize(n, Matrix::<D>::zeros());
+        fl.grad_d
+            .resize(if S::RIEMANN { n } else { 0 }, Vector::<D>::zeros());
+        let dst = (fl.alpha.par_iter_mut(), fl.grad_v.par_iter_mut());
+        dst.into_par_iter()
+            .zip(out.par_iter())
+            .for_each(|((a, v), (oa, (ov, _)))| (*a, *v) = (*oa, *ov));
+        if S::RIEMANN {
+            fl.grad_d
+                .par_iter_mut()
+                .zip(out.par_iter())
+                .for_each(|(d, (_, (_, od)))| *d = *od);
         }
+    } else {
+        fl.alpha
+            .par_iter_mut()
+            .zip(out.par_iter())
+            .for_each(|(a, (oa, _))| *a = *oa);
     }
 }
 

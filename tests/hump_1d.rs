@@ -3,11 +3,10 @@
 //! of `spate_exact::HumpFlow` — relative L1 depth error on [1, 9] m, the depth at the crest,
 //! and the mass balance (inflow ≈ outflow ≈ ρw·q per unit time) once steady.
 //!
-//! The supercritical (guide case 3c) and transcritical runs reach the Bernoulli solution to
-//! 0.1 % (relative L1); the subcritical run is a known failure (a growing seiche between its
-//! two subcritical boundaries) and is ignored. Every hump scene, without its
-//! `open_boundaries`, also builds with the bed, the particles and the initial surface of the
-//! guide.
+//! The supercritical (guide case 3c), subcritical and transcritical runs reach the Bernoulli
+//! solution to 0.2 % (relative L1), inflow = outflow once steady. Every hump scene, without
+//! its `open_boundaries`, also builds with the bed, the particles and the initial surface of
+//! the guide.
 
 mod support;
 use spate_exact::{depth_errors_1d, Exact1D, HumpFlow, Parabola, G_SPATE};
@@ -233,16 +232,11 @@ fn supercritical_hump_reaches_the_bernoulli_solution() {
     run_to_steady_state("hump-1d-supercritical", 0.005, 0.01);
 }
 
-/// Known failure: with a subcritical inflow (velocity imposed, depth from the outgoing
-/// invariant) and a subcritical outflow (depth imposed), a seiche between the two boundaries
-/// grows (stored mass 4459 → 4655 / 4174 kg/m between 90 s and 100 s, depth next to the inflow
-/// 0.46–0.55 m while the outflow holds 0.50 m): the inflow boundary feeds energy into it. Not
-/// fixed yet; see the issue notes.
 #[test]
-#[ignore = "known failure: a seiche grows between a subcritical inflow and outflow"]
 fn subcritical_hump_reaches_the_bernoulli_solution() {
-    // E = 0.50661 m, crest depth 0.28648 m
-    run_to_steady_state("hump-1d-subcritical", 0.03, 0.05);
+    // E = 0.50661 m, crest depth 0.28648 m; measured rel L1 0.18 %, crest +0.86 % (a seiche
+    // grew here while a subcritical inflow spawned with its invariant depth)
+    run_to_steady_state("hump-1d-subcritical", 0.005, 0.02);
 }
 
 #[test]

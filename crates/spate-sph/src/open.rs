@@ -21,7 +21,9 @@
 //! * the subcritical inflow depth comes from the outgoing invariant `u_n − 2c` with the sign
 //!   that invariant gives: `√d_B = √d_I + (u_bc − u_I,n)/(2√g)`;
 //! * buffer masses use the same lattice correction as the fluid, so the water next to the
-//!   boundary reads its nominal depth.
+//!   boundary reads its nominal depth;
+//! * a subcritical inflow spawns its particles with the imposed depth (so it delivers the
+//!   imposed discharge), not with the buffer's invariant depth (see [`OpenBoundaries::exchange`]).
 
 use crate::kernel::w;
 use crate::neighbours::CellGrid;
@@ -255,10 +257,18 @@ impl<const D: usize> OpenBoundaries<D> {
     /// two rows behind), fluid particles inside a buffer zone leave the fluid, stale buffer
     /// particles are deleted. `rho_start` (the fluid's starting densities for the depth solve)
     /// is kept in step with the fluid arrays. Runs serially in index order (deterministic).
+    ///
+    /// At a subcritical inflow the spawned particle carries the imposed depth `d_bc(t)`, so
+    /// the boundary delivers the discharge `d_bc·u_bc`; the reference spawns with the buffer's
+    /// invariant depth, which reaches the water only about `2Δo/u` later, and that delayed
+    /// feedback made a seiche grow between a subcritical inflow and outflow (1-D hump).
+    #[allow(clippy::too_many_arguments)]
     pub fn exchange(
         &mut self,
         fluid: &mut Fluid<D>,
         rho_start: &mut Vec<f64>,
+        t: f64,
+        g: f64,
         rho_w: f64,
         domain: (&[f64], &[f64]),
     ) -> Exchange {
@@ -292,7 +302,13 @@ impl<const D: usize> OpenBoundaries<D> {
                 // the new buffer particle takes the depth of the one it replaces (the depth
                 // at spawn time); its velocity is set by the next update
                 let xs = x - bd.normal * (2.0 * bd.spacing);
-                spawned.push((bi, xs, self.buffer.v[k], rho));
+                let (d_bc, u_bc) = bd.values_at(t);
+                let rho_spawn = if bd.flow == Flow::Inflow && u_bc <= (g * d_bc).sqrt() {
+                    rho_w * d_bc
+                } else {
+                    rho
+                };
+                spawned.push((bi, xs, self.buffer.v[k], rho_spawn));
             }
         }
         self.buffer.retain(&keep_buf);
@@ -542,7 +558,7 @@ mod tests {
             0.12,
         );
         let mut rho = fluid.rho.clone();
-        let ex = ob.exchange(&mut fluid, &mut rho, 1000.0, (&[-1.0], &[1.0]));
+        let ex = ob.exchange(&mut fluid, &mut rho, 0.0, 9.81, 1000.0, (&[-1.0], &[1.0]));
         assert_eq!(
             ex,
             Exchange {

@@ -117,8 +117,9 @@ impl<const D: usize> Walls<D> {
 
     /// Put a particle back in front of the wall when the drift carried it behind: if the
     /// nearest virtual particle within `reach` has the particle on its back side
-    /// (`s = (x − x_v)·n < 0`), mirror the position to `x − 2s·n` and drop the velocity
-    /// component into the wall (both levels). Returns whether the particle was moved.
+    /// (`s = (x − x_v)·n < 0`; at a right-angled corner, on the back of either wall), mirror
+    /// the position to `x − 2s·n` and drop the velocity component into the wall (both
+    /// levels). Returns whether the particle was moved.
     ///
     /// The ghosts' repulsion scales with the particle's own depth, so a near-dry particle at a
     /// shoreline against a wall feels almost none; this keeps the "no particle crosses a
@@ -143,19 +144,35 @@ impl<const D: usize> Walls<D> {
         if best.1 == usize::MAX {
             return false;
         }
-        let n = self.normal[best.1];
-        let s = (*x - self.x[best.1]).dot(&n);
-        if s >= 0.0 {
-            return false;
-        }
-        *x -= n * (2.0 * s);
-        for vel in [v, v_half] {
-            let vn = vel.dot(&n);
-            if vn < 0.0 {
-                *vel -= n * vn;
+        let k = best.1;
+        let n = self.normal[k];
+        // at a right-angled corner the two walls' own normals (the clamp frame) decide, so
+        // the wedge between them is closed; elsewhere the wall normal
+        let frame = &self.frame[k];
+        let corner = D == 2 && (frame.column(0).dot(&n) - 1.0).abs() > 1e-9;
+        let axes: [Vector<D>; 2] = if corner {
+            [frame.column(0).into_owned(), frame.column(1).into_owned()]
+        } else {
+            [n, Vector::<D>::zeros()]
+        };
+        let mut moved = false;
+        for e in axes {
+            if e == Vector::<D>::zeros() {
+                continue;
+            }
+            let s = (*x - self.x[k]).dot(&e);
+            if s < 0.0 {
+                *x -= e * (2.0 * s);
+                for vel in [&mut *v, &mut *v_half] {
+                    let vn = vel.dot(&e);
+                    if vn < 0.0 {
+                        *vel -= e * vn;
+                    }
+                }
+                moved = true;
             }
         }
-        true
+        moved
     }
 
     /// Call `f(r_ig, v_g, m_g)` for every ghost of a fluid particle that lies inside its

@@ -54,6 +54,27 @@ impl Check {
         }
     }
 
+    /// A 2-D segment `start → end` with a unit `normal` perpendicular to it (walls and
+    /// open boundaries).
+    fn segment(&mut self, f: &str, start: &[f64; 2], end: &[f64; 2], normal: &[f64; 2]) {
+        self.finite_all(&format!("{f}.start"), start);
+        self.finite_all(&format!("{f}.end"), end);
+        let t = [end[0] - start[0], end[1] - start[1]];
+        let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
+        let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
+        if len.is_nan() || len <= 0.0 {
+            self.fail(format!("{f}.end"), end, "must differ from start");
+        } else if nl.is_nan() || (nl - 1.0).abs() >= 1e-3 {
+            self.fail(format!("{f}.normal"), normal, "must be a unit vector");
+        } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
+            self.fail(
+                format!("{f}.normal"),
+                normal,
+                "must be perpendicular to the segment",
+            );
+        }
+    }
+
     fn coefficient(&mut self, field: impl Into<String>, v: f64) {
         if !(v.is_finite() && (0.5..=10.0).contains(&v)) {
             self.fail(
@@ -288,23 +309,8 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     );
                     continue;
                 }
-                c.finite_all(&format!("{f}.start"), start);
-                c.finite_all(&format!("{f}.end"), end);
+                c.segment(&f, start, end, normal);
                 c.positive(format!("{f}.spacing"), *spacing);
-                let t = [end[0] - start[0], end[1] - start[1]];
-                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
-                let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
-                if len.is_nan() || len <= 0.0 {
-                    c.fail(format!("{f}.end"), end, "must differ from start");
-                } else if nl.is_nan() || (nl - 1.0).abs() >= 1e-3 {
-                    c.fail(format!("{f}.normal"), normal, "must be a unit vector");
-                } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
-                    c.fail(
-                        format!("{f}.normal"),
-                        normal,
-                        "must be perpendicular to the segment",
-                    );
-                }
                 if !inside(start) || !inside(end) {
                     c.fail(f.clone(), (start, end), "must lie inside the domain box");
                 }
@@ -398,22 +404,7 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     );
                     continue;
                 }
-                c.finite_all(&format!("{f}.start"), start);
-                c.finite_all(&format!("{f}.end"), end);
-                let t = [end[0] - start[0], end[1] - start[1]];
-                let len = (t[0] * t[0] + t[1] * t[1]).sqrt();
-                let nl = (normal[0] * normal[0] + normal[1] * normal[1]).sqrt();
-                if len.is_nan() || len <= 0.0 {
-                    c.fail(format!("{f}.end"), end, "must differ from start");
-                } else if nl.is_nan() || (nl - 1.0).abs() >= 1e-3 {
-                    c.fail(format!("{f}.normal"), normal, "must be a unit vector");
-                } else if (normal[0] * t[0] + normal[1] * t[1]).abs() / len > 1e-3 {
-                    c.fail(
-                        format!("{f}.normal"),
-                        normal,
-                        "must be perpendicular to the segment",
-                    );
-                }
+                c.segment(&f, start, end, normal);
                 let back = |p: &[f64; 2]| [p[0] - behind * normal[0], p[1] - behind * normal[1]];
                 if !inside(start) || !inside(end) || !inside(&back(start)) || !inside(&back(end)) {
                     c.fail(

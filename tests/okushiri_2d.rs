@@ -3,9 +3,8 @@
 //!
 //! * The full run (22.5 s, ≈ 48,000 particles, the input wave through an open boundary at
 //!   x = 0; about 10 min in release on 2 cores): particles across a wall are counted at
-//!   every step (the Fortran code leaks 1,213; Spate still lets 7 near-dry particles through,
-//!   asserted ≤ 10 — the goal is 0), the fluid mass balance through the open boundary is
-//!   exact, and the water level at gauges 5, 7 and 9 is compared with the measured series
+//!   every step and must be none (the Fortran code leaks 1,213), the fluid mass balance
+//!   through the open boundary is exact, and the water level at gauges 5, 7 and 9 is compared with the measured series
 //!   (`tests/data/okushiri/gauges_ch5_ch7_ch9_m.csv`): RMS difference over 10–22 s, and the
 //!   height and time of the peak in the first 22.5 s. Reference SWE-SPH (Vacondio) figures
 //!   from SCHEME.md §15: peaks 19–27 % low and 0.56–0.75 s late, RMS 0.43–0.50 cm. Spate's
@@ -214,6 +213,57 @@ fn okushiri_scene_builds_without_its_open_boundary() {
     );
 }
 
+/// One line on a particle found across a wall after a step: where it was before the step
+/// and where it is now, its speed, smoothing length and depth, and the nearest virtual
+/// particle (what the wall return looks at).
+fn describe_leak(r: &Run<2>, prev: &spate_sph::Fluid<2>, i: usize, dt: f64) -> String {
+    let f = &r.state.fluid;
+    let rho_w = r.solver.params().rho_w;
+    let before = prev
+        .id
+        .iter()
+        .position(|&id| id == f.id[i])
+        .map(|j| {
+            format!(
+                "before ({:.5}, {:.5}) h {:.4} d {:.2e} v ({:.3}, {:.3})",
+                prev.x[j][0],
+                prev.x[j][1],
+                prev.h[j],
+                prev.rho[j] / rho_w,
+                prev.v[j][0],
+                prev.v[j][1]
+            )
+        })
+        .unwrap_or_else(|| "new this step".to_string());
+    let nearest = r.state.walls.as_ref().map(|w| {
+        (0..w.len())
+            .map(|k| ((f.x[i] - w.x[k]).norm(), k))
+            .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
+    });
+    let near = nearest
+        .map(|(d, k)| {
+            let w = r.state.walls.as_ref().unwrap();
+            format!(
+                "nearest virtual ({:.5}, {:.5}) n ({:.3}, {:.3}) at {:.5}",
+                w.x[k][0], w.x[k][1], w.normal[k][0], w.normal[k][1], d
+            )
+        })
+        .unwrap_or_default();
+    format!(
+        "okushiri-2d across a wall: t {:.4} step {} dt {:.2e} id {}: now ({:.5}, {:.5}) h {:.4} d {:.2e} v_half ({:.3}, {:.3}); {before}; {near}",
+        r.state.time,
+        r.state.step,
+        dt,
+        f.id[i],
+        f.x[i][0],
+        f.x[i][1],
+        f.h[i],
+        f.rho[i] / rho_w,
+        f.v_half[i][0],
+        f.v_half[i][1],
+    )
+}
+
 #[test]
 fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let scene = scene("okushiri-2d");
@@ -230,6 +280,8 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let bed: Vec<f64> = bed.into_iter().map(|b| b.unwrap()).collect();
     let mut leaks_max = 0usize;
     let mut leaked_ids = std::collections::BTreeSet::new();
+    let mut leak_lines = 0usize;
+    let mut prev = run.state.fluid.clone();
     let mut series: Vec<(f64, [f64; 3])> = Vec::new();
     let mut next_sample = 0u64;
     let mut steps = 0u64;
@@ -255,10 +307,15 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
             let x = f.x[i];
             if x[0] > LX || x[1] < 0.0 || x[1] > LY {
                 leaks += 1;
-                leaked_ids.insert(f.id[i]);
+                let first = leaked_ids.insert(f.id[i]);
+                if first || leak_lines < 40 {
+                    leak_lines += 1;
+                    eprintln!("{}", describe_leak(r, &prev, i, rep.dt));
+                }
             }
         }
         leaks_max = leaks_max.max(leaks);
+        prev.clone_from(f);
         // sample at the first step at or after each k·0.05 s (dt ≈ 1 ms)
         if r.state.time >= next_sample as f64 * GAUGE_INTERVAL - 1e-9 {
             series.push((r.state.time, sample(r)));
@@ -278,7 +335,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
         run.state.ledger.removed_count()
     );
     eprintln!(
-        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} returns of near-dry particles the drift had carried behind a wall",
+        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} drifts turned back at a wall",
         leaked_ids.len()
     );
     let mut failures = Vec::new();
@@ -313,11 +370,9 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
             failures.push(format!("{name}: peak {:+.2} s off", t_sim - t_meas));
         }
     }
-    // Not yet zero: with the returns behind walls, 7 near-dry particles still end a step
-    // across a wall (at most 2 at once; the Fortran leaks 1,213). The bound catches any
-    // regression towards the reference's leaks; the goal is 0.
+    // no particle ever ends a step behind a wall (the Fortran leaks 1,213 here)
     assert!(
-        leaked_ids.len() <= 10 && leaks_max <= 3,
+        leaked_ids.is_empty(),
         "particles crossed a wall: {} distinct, at most {leaks_max} at one step",
         leaked_ids.len()
     );

@@ -6,7 +6,7 @@ use spate_sph::kernel::w;
 use spate_sph::open::{Buffer, Flow, OpenBoundaries, OpenBoundary};
 use spate_sph::{
     bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
-    Vector, Walls,
+    Vector, WallShape, Walls,
 };
 use std::path::Path;
 
@@ -224,6 +224,17 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
         h_cap_factor: n.h_cap_factor,
         domain_min: scene.domain.min.iter().map(|x| x - margin).collect(),
         domain_max: scene.domain.max.iter().map(|x| x + margin).collect(),
+        wall_shapes: scene
+            .walls
+            .iter()
+            .map(|w| match *w {
+                Wall::Segment {
+                    start, end, normal, ..
+                } => WallShape::Segment { start, end, normal },
+                Wall::Circle { center, radius, .. } => WallShape::Circle { center, radius },
+                Wall::End { at, normal, .. } => WallShape::End { at, normal },
+            })
+            .collect(),
     }
 }
 

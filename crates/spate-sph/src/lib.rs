@@ -29,4 +29,4 @@ pub use params::{Params, Stabilisation};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
 pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
-pub use walls::Walls;
+pub use walls::{keep_in_front, WallShape, Walls};

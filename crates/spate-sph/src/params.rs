@@ -57,4 +57,6 @@ pub struct Params {
     pub domain_min: Vec<f64>,
     /// Upper corner of the box outside which particles are removed.
     pub domain_max: Vec<f64>,
+    /// The walls' exact geometry, which every drift is checked against (empty: no walls).
+    pub wall_shapes: Vec<crate::walls::WallShape>,
 }

@@ -10,6 +10,7 @@ use crate::open::OpenBoundaries;
 use crate::params::{Params, Stabilisation};
 use crate::stage::{NoObserver, Stage, StageObserver};
 use crate::state::{Matrix, RemovalCause, State, Vector};
+use crate::walls::keep_in_front;
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -81,7 +82,7 @@ pub struct StepReport {
     pub entered: u32,
     /// Fluid particles that left through open boundaries this step.
     pub left: u32,
-    /// Particles the drift had carried behind a wall, put back in front of it this step.
+    /// Particles whose drift crossed a wall this step, turned back in front of it.
     pub wall_returns: u32,
     /// `Some(k)` when the step ended exactly on output time `k·interval`.
     pub output: Option<u64>,
@@ -777,7 +778,10 @@ fn step_impl<
     // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
     obs.enter(Stage::Integrate);
     let kick = 0.5 * (dt + st.dt_prev);
-    {
+    // no particle may end a step behind a wall: a near-dry particle feels almost no ghost
+    // pressure, so every drift is checked against the walls' exact geometry
+    let shapes: &[crate::walls::WallShape] = if WALLS { &p.wall_shapes } else { &[] };
+    let wall_returns: u32 = {
         // per particle and independent: parallel, same bits for any thread count
         let fl = &mut st.fluid;
         (
@@ -787,7 +791,7 @@ fn step_impl<
         )
             .into_par_iter()
             .zip(rates.par_iter())
-            .for_each(|((v_half, v, x), (a, _, k))| {
+            .map(|((v_half, v, x), (a, _, k))| {
                 if FRIC {
                     // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
                     let vh = (*v_half + a * kick) / (1.0 + kick * k);
@@ -798,30 +802,12 @@ fn step_impl<
                     *v_half = vh;
                     *v = vh + a * (0.5 * dt);
                 }
+                let from = *x;
                 *x += *v_half * dt;
-            });
-    }
-    let mut wall_returns = 0u32;
-    if let (true, Some(wl), Some(grid)) = (WALLS, st.walls.as_ref(), sc.wall_grid.as_ref()) {
-        // no particle may end a step behind a wall: a near-dry particle feels almost no ghost
-        // pressure, so the drift is checked against the nearest virtual particle
-        let fl = &st.fluid;
-        let fixes: Vec<(usize, Vector<D>, Vector<D>, Vector<D>)> = (0..fl.len())
-            .into_par_iter()
-            .filter_map(|i| {
-                let (mut x, mut v, mut vh) = (fl.x[i], fl.v[i], fl.v_half[i]);
-                wl.return_behind(grid, &mut x, &mut v, &mut vh, fl.h[i])
-                    .then_some((i, x, v, vh))
+                u32::from(!shapes.is_empty() && keep_in_front(shapes, &from, x, v, v_half))
             })
-            .collect();
-        let fl = &mut st.fluid;
-        for (i, x, v, vh) in fixes {
-            fl.x[i] = x;
-            fl.v[i] = v;
-            fl.v_half[i] = vh;
-            wall_returns += 1;
-        }
-    }
+            .sum()
+    };
 
     // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
     let mut rho_pred: Vec<f64> = rates

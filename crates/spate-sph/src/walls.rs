@@ -11,6 +11,12 @@
 //! normal component only (rotation invariant; the component-wise clamp reads still water
 //! 1.3 % too deep at a 45° wall), the ghost sound speed is `c_i` (the reference's
 //! `0.5 + (c_i + c_g)` is a typo), and the wall time-step limit is `0.5·|r|²/|v·r|`.
+//!
+//! The ghosts' repulsion scales with the particle's own depth, so a near-dry particle at a
+//! shoreline against a wall feels almost none and the reference lets such particles through
+//! (1,213 on the Okushiri tank). Spate also checks every drift against the walls' exact
+//! geometry ([`WallShape`], [`keep_in_front`]): a path that crosses a wall from its water side
+//! is mirrored in it, so no particle ever ends a step behind a wall.
 
 use crate::neighbours::CellGrid;
 use crate::state::{Matrix, Vector};
@@ -115,66 +121,6 @@ impl<const D: usize> Walls<D> {
         });
     }
 
-    /// Put a particle back in front of the wall when the drift carried it behind: if the
-    /// nearest virtual particle within `reach` has the particle on its back side
-    /// (`s = (x − x_v)·n < 0`; at a right-angled corner, on the back of either wall), mirror
-    /// the position to `x − 2s·n` and drop the velocity component into the wall (both
-    /// levels). Returns whether the particle was moved.
-    ///
-    /// The ghosts' repulsion scales with the particle's own depth, so a near-dry particle at a
-    /// shoreline against a wall feels almost none; this keeps the "no particle crosses a
-    /// wall" guarantee for them (the reference leaks 1,213 particles on the Okushiri tank).
-    /// Only the nearest virtual particle decides, so a particle passing the free end of a
-    /// wall (e.g. through a gate) is never caught by the wall's back.
-    pub fn return_behind(
-        &self,
-        grid: &CellGrid<D>,
-        x: &mut Vector<D>,
-        v: &mut Vector<D>,
-        v_half: &mut Vector<D>,
-        reach: f64,
-    ) -> bool {
-        let mut best = (reach * reach, usize::MAX);
-        grid.for_each_candidate(x, reach, |k| {
-            let d2 = (*x - self.x[k]).norm_squared();
-            if d2 < best.0 || (d2 == best.0 && k < best.1) {
-                best = (d2, k);
-            }
-        });
-        if best.1 == usize::MAX {
-            return false;
-        }
-        let k = best.1;
-        let n = self.normal[k];
-        // at a right-angled corner the two walls' own normals (the clamp frame) decide, so
-        // the wedge between them is closed; elsewhere the wall normal
-        let frame = &self.frame[k];
-        let corner = D == 2 && (frame.column(0).dot(&n) - 1.0).abs() > 1e-9;
-        let axes: [Vector<D>; 2] = if corner {
-            [frame.column(0).into_owned(), frame.column(1).into_owned()]
-        } else {
-            [n, Vector::<D>::zeros()]
-        };
-        let mut moved = false;
-        for e in axes {
-            if e == Vector::<D>::zeros() {
-                continue;
-            }
-            let s = (*x - self.x[k]).dot(&e);
-            if s < 0.0 {
-                *x -= e * (2.0 * s);
-                for vel in [&mut *v, &mut *v_half] {
-                    let vn = vel.dot(&e);
-                    if vn < 0.0 {
-                        *vel -= e * vn;
-                    }
-                }
-                moved = true;
-            }
-        }
-        moved
-    }
-
     /// Call `f(r_ig, v_g, m_g)` for every ghost of a fluid particle that lies inside its
     /// kernel support (`r_ig = x_i − x_g`, `|r_ig| < 2h`).
     #[allow(clippy::too_many_arguments)]
@@ -232,5 +178,284 @@ impl<const D: usize> Walls<D> {
                 }
             }
         });
+    }
+}
+
+/// The exact geometry of one closed boundary as the scene gives it (the virtual particles
+/// only sample it). Drifts are checked against it so that no particle crosses a wall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum WallShape {
+    /// A straight 2-D wall from `start` to `end`; the water is on the side of `normal`.
+    Segment {
+        /// First end point.
+        start: [f64; 2],
+        /// Second end point.
+        end: [f64; 2],
+        /// Normal pointing into the water (normalised when used).
+        normal: [f64; 2],
+    },
+    /// A circular 2-D wall with the water inside.
+    Circle {
+        /// Centre.
+        center: [f64; 2],
+        /// Radius.
+        radius: f64,
+    },
+    /// A 1-D closed end at `at`; the water is on the side of the sign of `normal`.
+    End {
+        /// Position of the end.
+        at: f64,
+        /// `+1` when the water lies at larger x, `−1` when at smaller x.
+        normal: f64,
+    },
+}
+
+/// Tangential tolerance of a segment hit, relative to its length: a path through the shared
+/// end point of two walls (a corner) hits at least one of them.
+const SEGMENT_END_TOLERANCE: f64 = 1e-9;
+
+/// Where a path `from → to` first crosses `shape` from its water side to its back: the
+/// fraction `λ ∈ [0, 1]` of the path and the wall's inward normal at the crossing.
+fn crossing<const D: usize>(
+    shape: &WallShape,
+    from: &Vector<D>,
+    to: &Vector<D>,
+) -> Option<(f64, Vector<D>)> {
+    match *shape {
+        WallShape::Segment { start, end, normal } if D == 2 => {
+            let a = Vector::<D>::from_fn(|c, _| start[c]);
+            let b = Vector::<D>::from_fn(|c, _| end[c]);
+            let n = Vector::<D>::from_fn(|c, _| normal[c]).normalize();
+            let s0 = (from - a).dot(&n);
+            let s1 = (to - a).dot(&n);
+            if !(s0 >= 0.0 && s1 < 0.0) {
+                return None;
+            }
+            let lambda = s0 / (s0 - s1);
+            let p = from + (to - from) * lambda;
+            let t = b - a;
+            let tau = (p - a).dot(&t) / t.norm_squared();
+            (-SEGMENT_END_TOLERANCE..=1.0 + SEGMENT_END_TOLERANCE)
+                .contains(&tau)
+                .then_some((lambda, n))
+        }
+        WallShape::Circle { center, radius } if D == 2 => {
+            let c = Vector::<D>::from_fn(|k, _| center[k]);
+            let (r0, r1) = ((from - c).norm(), (to - c).norm());
+            if !(r0 <= radius && r1 > radius) {
+                return None;
+            }
+            // |from + λ·d − c| = R, the root in [0, 1] (the path leaves the disc once)
+            let d = to - from;
+            let f = from - c;
+            let (qa, qb, qc) = (
+                d.norm_squared(),
+                2.0 * f.dot(&d),
+                f.norm_squared() - radius * radius,
+            );
+            let disc = (qb * qb - 4.0 * qa * qc).max(0.0);
+            let lambda = ((-qb + disc.sqrt()) / (2.0 * qa)).clamp(0.0, 1.0);
+            let p = from + d * lambda;
+            let out = p - c;
+            let n = if out.norm() > 0.0 {
+                -out.normalize()
+            } else {
+                -d.normalize()
+            };
+            Some((lambda, n))
+        }
+        WallShape::End { at, normal } if D == 1 => {
+            let n = Vector::<D>::from_element(normal.signum());
+            let s0 = (from[0] - at) * n[0];
+            let s1 = (to[0] - at) * n[0];
+            (s0 >= 0.0 && s1 < 0.0).then(|| (s0 / (s0 - s1), n))
+        }
+        _ => None,
+    }
+}
+
+/// Keep a drift from carrying a particle through a wall. If the straight path from `from`
+/// (the position before the drift) to `*x` crosses a wall from its water side, the rest of
+/// the path is mirrored in the wall at the crossing and the velocity component into that wall
+/// is dropped (both levels of the leap-frog); the mirrored path is checked again, so a path
+/// into a corner is turned by both walls. A circular wall mirrors the rest radially.
+/// Returns whether the particle was moved.
+///
+/// Paths that start behind a wall, or pass a wall's free end, are left alone: only a real
+/// crossing of the wall line between its end points counts, so water flowing through a gate
+/// is never caught.
+pub fn keep_in_front<const D: usize>(
+    shapes: &[WallShape],
+    from: &Vector<D>,
+    x: &mut Vector<D>,
+    v: &mut Vector<D>,
+    v_half: &mut Vector<D>,
+) -> bool {
+    let mut start = *from;
+    let mut moved = false;
+    // a path is turned at most once per wall it crosses; corners need two, the cap is a guard
+    for _ in 0..8 {
+        let mut first: Option<(f64, usize, Vector<D>)> = None;
+        for (k, shape) in shapes.iter().enumerate() {
+            if let Some((lambda, n)) = crossing(shape, &start, x) {
+                if first.is_none_or(|(l, _, _)| lambda < l) {
+                    first = Some((lambda, k, n));
+                }
+            }
+        }
+        let Some((lambda, k, n)) = first else {
+            break;
+        };
+        let p = start + (*x - start) * lambda;
+        match shapes[k] {
+            WallShape::Circle { center, radius } => {
+                let c = Vector::<D>::from_fn(|j, _| center[j]);
+                let r1 = (*x - c).norm();
+                *x = c + (*x - c) * ((2.0 * radius - r1).max(0.0) / r1);
+            }
+            WallShape::Segment { start: a, .. } => {
+                // distance behind the wall line itself (not from `p`, which carries round-off)
+                let a = Vector::<D>::from_fn(|j, _| a[j]);
+                let s1 = (*x - a).dot(&n);
+                *x -= n * (2.0 * s1.min(0.0));
+            }
+            WallShape::End { at, .. } => {
+                let s1 = (x[0] - at) * n[0];
+                *x -= n * (2.0 * s1.min(0.0));
+            }
+        }
+        for vel in [&mut *v, &mut *v_half] {
+            let vn = vel.dot(&n);
+            if vn < 0.0 {
+                *vel -= n * vn;
+            }
+        }
+        start = p;
+        moved = true;
+    }
+    moved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type V2 = Vector<2>;
+
+    /// The Okushiri tank's far corner: walls y = 0 (water above) and x = 5.488 (water left).
+    fn corner() -> Vec<WallShape> {
+        vec![
+            WallShape::Segment {
+                start: [0.0, 0.0],
+                end: [5.488, 0.0],
+                normal: [0.0, 1.0],
+            },
+            WallShape::Segment {
+                start: [5.488, 0.0],
+                end: [5.488, 3.402],
+                normal: [-1.0, 0.0],
+            },
+        ]
+    }
+
+    fn drift(shapes: &[WallShape], from: V2, to: V2, v: V2) -> (bool, V2, V2) {
+        let (mut x, mut v1, mut vh) = (to, v, v);
+        let moved = keep_in_front(shapes, &from, &mut x, &mut v1, &mut vh);
+        assert_eq!(v1, vh);
+        (moved, x, v1)
+    }
+
+    #[test]
+    fn a_path_through_a_wall_is_mirrored_and_loses_its_normal_velocity() {
+        let (moved, x, v) = drift(
+            &corner(),
+            V2::new(2.0, 0.004),
+            V2::new(2.01, -0.003),
+            V2::new(1.0, -0.7),
+        );
+        assert!(moved);
+        assert!((x - V2::new(2.01, 0.003)).norm() < 1e-15, "{x}");
+        assert_eq!(v, V2::new(1.0, 0.0));
+    }
+
+    #[test]
+    fn a_path_into_a_corner_is_turned_by_both_walls() {
+        let (moved, x, v) = drift(
+            &corner(),
+            V2::new(5.485, 0.002),
+            V2::new(5.495, -0.004),
+            V2::new(1.0, -0.6),
+        );
+        assert!(moved);
+        assert!((x - V2::new(5.481, 0.004)).norm() < 1e-12, "{x}");
+        assert!(x[0] <= 5.488 && x[1] >= 0.0);
+        assert_eq!(v, V2::zeros());
+    }
+
+    #[test]
+    fn paths_in_front_past_a_free_end_or_from_behind_are_left_alone() {
+        let shapes = corner();
+        let v = V2::new(0.3, -0.2);
+        // in front all the way
+        assert!(!drift(&shapes, V2::new(1.0, 0.01), V2::new(1.01, 0.001), v).0);
+        // past the free end x = 0 of the wall y = 0
+        assert!(!drift(&shapes, V2::new(-0.001, 0.002), V2::new(-0.002, -0.01), v).0);
+        // from behind the wall towards the water
+        assert!(!drift(&shapes, V2::new(1.0, -0.01), V2::new(1.0, 0.01), v).0);
+        // exactly onto the wall line is not behind it
+        assert!(!drift(&shapes, V2::new(1.0, 0.01), V2::new(1.0, 0.0), v).0);
+    }
+
+    #[test]
+    fn a_path_out_of_a_circular_wall_is_mirrored_back_inside() {
+        let shapes = [WallShape::Circle {
+            center: [1.0, 1.0],
+            radius: 0.5,
+        }];
+        let (moved, x, v) = drift(
+            &shapes,
+            V2::new(1.49, 1.0),
+            V2::new(1.52, 1.0),
+            V2::new(2.0, 0.5),
+        );
+        assert!(moved);
+        assert!((x - V2::new(1.48, 1.0)).norm() < 1e-12, "{x}");
+        assert!((v - V2::new(0.0, 0.5)).norm() < 1e-12, "{v}");
+        assert!(!drift(&shapes, V2::new(1.2, 1.0), V2::new(1.3, 1.1), v).0);
+    }
+
+    #[test]
+    fn a_1d_closed_end_mirrors_the_drift() {
+        let shapes = [
+            WallShape::End {
+                at: 0.0,
+                normal: 1.0,
+            },
+            WallShape::End {
+                at: 10.0,
+                normal: -1.0,
+            },
+        ];
+        let (mut x, mut v, mut vh) = (
+            Vector::<1>::new(-0.02),
+            Vector::<1>::new(-3.0),
+            Vector::<1>::new(-3.0),
+        );
+        assert!(keep_in_front(
+            &shapes,
+            &Vector::<1>::new(0.01),
+            &mut x,
+            &mut v,
+            &mut vh
+        ));
+        assert!((x[0] - 0.02).abs() < 1e-15 && v[0] == 0.0 && vh[0] == 0.0);
+        let mut y = Vector::<1>::new(9.99);
+        assert!(!keep_in_front(
+            &shapes,
+            &Vector::<1>::new(9.9),
+            &mut y,
+            &mut v,
+            &mut vh
+        ));
     }
 }

@@ -65,6 +65,14 @@ pub struct ProfileOptions {
     pub exact_velocity: Option<Vec<(f64, f64)>>,
     /// Label of the exact curves in the legend (default "exact").
     pub exact_label: Option<String>,
+    /// x axis (m); default: the data's range, padded. Give the domain, and the two ranges
+    /// below, to draw every frame of a run on the same axes (an axis still widens to show
+    /// a value outside it: nothing is clipped).
+    pub x_range: Option<(f64, f64)>,
+    /// Elevation axis (m) of the upper panel; default: the data's range, padded.
+    pub elevation_range: Option<(f64, f64)>,
+    /// Velocity axis (m/s) of the lower panel; default: the data's range, padded.
+    pub velocity_range: Option<(f64, f64)>,
 }
 
 /// Options for [`plot_depth_map`] and [`plot_grid_map`].
@@ -184,6 +192,24 @@ where
     Ok(())
 }
 
+/// `fixed` when every finite value lies inside it, else the padded range of the values
+/// widened to hold `fixed` too; the padded range of the values without `fixed`.
+fn fixed_or_padded(fixed: Option<(f64, f64)>, vals: Vec<f64>) -> (f64, f64) {
+    let Some((lo, hi)) = fixed.filter(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo < hi)
+    else {
+        return padded_range(vals.into_iter());
+    };
+    if vals
+        .iter()
+        .filter(|v| v.is_finite())
+        .all(|v| (lo..=hi).contains(v))
+    {
+        return (lo, hi);
+    }
+    let (a, b) = padded_range(vals.into_iter());
+    (a.min(lo), b.max(hi))
+}
+
 /// (min, max) of the finite values, padded by 5 % (or ±1 / ±10 % when the range is empty).
 fn padded_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -277,8 +303,8 @@ pub fn plot_profile_1d(path: impl AsRef<Path>, frame: &Frame, opts: &ProfileOpti
         {
             xs.extend(e.iter().map(|p| p.0));
         }
-        let xr = padded_range(xs.into_iter());
-        let yr = padded_range(ys.into_iter());
+        let xr = fixed_or_padded(opts.x_range, xs);
+        let yr = fixed_or_padded(opts.elevation_range, ys);
         let mut series = Vec::new();
         if let Some(bed) = &bed {
             series.push(Drawn::line("bed elevation b", bed.clone(), BED));
@@ -296,7 +322,7 @@ pub fn plot_profile_1d(path: impl AsRef<Path>, frame: &Frame, opts: &ProfileOpti
         if let Some(e) = &opts.exact_velocity {
             vs.extend(e.iter().map(|p| p.1));
         }
-        let vr = padded_range(vs.into_iter());
+        let vr = fixed_or_padded(opts.velocity_range, vs);
         let mut series = vec![Drawn::dots("SPH velocity u", vel.clone(), PALETTE[1])];
         if let Some(e) = &opts.exact_velocity {
             series.push(Drawn::line(&exact_label, e.clone(), BLACK));

@@ -79,6 +79,7 @@ fn profile_1d_with_exact_overlay() {
         exact_surface: Some(ex.iter().map(|&x| (x, ritter(x, 1.0).0)).collect()),
         exact_velocity: Some(ex.iter().map(|&x| (x, ritter(x, 1.0).1)).collect()),
         exact_label: Some("exact (Ritter)".into()),
+        ..Default::default()
     };
     let p = dir.join("profile_1d.png");
     plot_profile_1d(&p, &frame, &opts).unwrap();
@@ -527,4 +528,61 @@ fn gauge_plot_pixels_show_a_line_in_every_panel() {
         let n = m.count(0..m.w, rows, SPH_SURFACE, 2);
         assert!(n > 1500, "panel {k}: {n} px of the simulated line");
     }
+}
+
+/// A Ritter profile frame at time `t`, depth and velocity times `scale` (a later, lower
+/// frame), 400 particles on [−20, 30] m.
+fn scaled_ritter_frame(t: f64, scale: f64) -> Frame {
+    let n = 400;
+    let x: Vec<f64> = (0..n).map(|i| -20.0 + 50.0 * i as f64 / n as f64).collect();
+    let d: Vec<f64> = x.iter().map(|&x| scale * ritter(x, t).0).collect();
+    let u: Vec<f64> = x.iter().map(|&x| scale * ritter(x, t).1).collect();
+    Frame::new(1, t)
+        .with("x", x)
+        .with("u", u)
+        .with("depth", d)
+        .with("elevation", vec![0.0; n])
+}
+
+#[test]
+fn profiles_with_fixed_axes_share_them_across_frames() {
+    let (_t, dir) = out_dir();
+    let fixed = ProfileOptions {
+        title: "Ritter".into(),
+        x_range: Some((-20.0, 30.0)),
+        elevation_range: Some((-0.5, 10.5)),
+        velocity_range: Some((-1.0, 20.0)),
+        ..Default::default()
+    };
+    let free = ProfileOptions {
+        title: "Ritter".into(),
+        ..Default::default()
+    };
+    // the tick labels left of both panels, below the title (which carries the time)
+    let axes = |p: &Path| {
+        let img = Img::open(p);
+        let strip: Vec<[u8; 3]> = (60..img.h)
+            .flat_map(|y| (0..70).map(move |x| (x, y)))
+            .map(|(x, y)| img.at(x, y))
+            .collect();
+        strip
+    };
+    let mut strips = Vec::new();
+    for (name, opts) in [("fixed", &fixed), ("free", &free)] {
+        for scale in [1.0, 0.5] {
+            let p = dir.join(format!("profile_{name}_{scale}.png"));
+            plot_profile_1d(&p, &scaled_ritter_frame(1.0, scale), opts).unwrap();
+            strips.push(axes(&p));
+        }
+    }
+    assert!(strips[0] == strips[1], "fixed axes changed between frames");
+    // the data ranges differ between the frames: without fixed
+    // axes the tick labels differ, so the comparison above can fail
+    assert!(strips[2] != strips[3], "free axes did not follow the data");
+    // a value outside a fixed axis widens it: nothing is clipped away
+    let mut tight = fixed.clone();
+    tight.velocity_range = Some((0.0, 1.0));
+    let p = dir.join("profile_tight.png");
+    plot_profile_1d(&p, &scaled_ritter_frame(1.0, 0.5), &tight).unwrap();
+    assert!(axes(&p) != strips[1]);
 }

@@ -422,7 +422,7 @@ impl<'a, const D: usize> Driver<'a, D> {
         let write_frames = self.scene.output.csv;
         // From the scene's initial state, which every attempt rebuilds: one colour scale for
         // the whole run.
-        let depth_range = crate::outputs::depth_scale(&fresh.state, rho_w);
+        let scales = crate::outputs::plot_scales(&fresh.state, rho_w, fresh.solver.params().g);
         let (mut solver, mut state, resumed_from): (Solver<D>, State<D>, Option<PathBuf>) =
             match start {
                 None => (fresh.solver, fresh.state, None),
@@ -497,14 +497,8 @@ impl<'a, const D: usize> Driver<'a, D> {
             0
         };
         self.outputs = Some(
-            Outputs::open(
-                self.scene,
-                self.spec.output_dir(),
-                next,
-                &state,
-                depth_range,
-            )
-            .map_err(|e| output_fail(&e))?,
+            Outputs::open(self.scene, self.spec.output_dir(), next, &state, scales)
+                .map_err(|e| output_fail(&e))?,
         );
         reached.frames = state.next_output;
         if resumed_from.is_none() {

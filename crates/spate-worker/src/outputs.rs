@@ -115,8 +115,11 @@ pub struct Outputs {
     gauge_at: Vec<[f64; 2]>,
     plots: bool,
     overlay: Option<Overlay>,
-    /// Colour scale of the 2-D depth maps, the same for every frame of the run.
-    depth_range: (f64, f64),
+    /// Colour scale of the 2-D depth maps and axes of the 1-D profiles, the same for every
+    /// frame of the run.
+    scales: PlotScales,
+    /// x axis of the 1-D profiles: the scene's domain, the same for every frame.
+    x_range: Option<(f64, f64)>,
     /// Axes of the 2-D depth maps: the scene's domain box, the same for every frame.
     extent: Option<((f64, f64), (f64, f64))>,
     /// Frames written so far (the next frame's index).
@@ -174,6 +177,75 @@ fn interpolate(
         .collect()
 }
 
+/// Fixed plot axes of a run, from the scene's initial state (which every attempt rebuilds):
+/// every frame of a run is drawn on the same axes, and a resumed run draws the same pictures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlotScales {
+    /// Colour scale of the 2-D depth maps ([`depth_scale`]).
+    pub depth: (f64, f64),
+    /// Elevation axis of the 1-D profiles: the lowest bed to the highest surface, padded 5 %.
+    pub elevation: (f64, f64),
+    /// Velocity axis of the 1-D profiles: the initial velocities and 0, widened on both sides
+    /// by `2√(g·d_max)`, the front speed of a dam break onto a dry bed (the fastest a flow
+    /// from these depths reaches). A 1-D dam break with an exact overlay uses the exact
+    /// solution's range at the end time instead.
+    pub velocity: (f64, f64),
+}
+
+/// The [`PlotScales`] of a run whose initial state is `initial`.
+pub fn plot_scales<const D: usize>(initial: &State<D>, rho_w: f64, g: f64) -> PlotScales {
+    let f = &initial.fluid;
+    let depth_max = f
+        .rho
+        .iter()
+        .map(|r| r / rho_w)
+        .filter(|d| d.is_finite())
+        .fold(0.0_f64, f64::max);
+    // the bed at the particles as the frames give it (the flat bed's elevation without
+    // bottom particles), and the bottom particles themselves (dry ground too)
+    let at_particles: Vec<f64> = if initial.bottom.is_some() && f.bed.len() == f.len() {
+        f.bed.clone()
+    } else {
+        vec![initial.flat_elevation; f.len()]
+    };
+    let surface: Vec<f64> = at_particles
+        .iter()
+        .zip(&f.rho)
+        .map(|(b, r)| b + r / rho_w)
+        .collect();
+    let bed = at_particles.into_iter().chain(
+        initial
+            .bottom
+            .iter()
+            .flat_map(|b| b.elevation.iter().copied()),
+    );
+    let c = 2.0 * (g * depth_max).sqrt();
+    let (u_lo, u_hi) =
+        f.v.iter()
+            .map(|v| v[0])
+            .filter(|u| u.is_finite())
+            .fold((0.0_f64, 0.0_f64), |(a, b), u| (a.min(u), b.max(u)));
+    PlotScales {
+        depth: depth_scale(initial, rho_w),
+        elevation: padded(bed.chain(surface)),
+        velocity: (u_lo - c, u_hi + c),
+    }
+}
+
+/// (min, max) of the finite values padded by 5 % of the span; (−1, 1) around a single value.
+fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !(lo <= hi) {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
+    (lo - pad, hi + pad)
+}
+
 /// The colour scale of a run's 2-D depth maps: `(0, top)` with `top` the largest depth of
 /// `initial` (the scene's initial state) rounded up to 1, 2, 2.5 or 5 × 10ⁿ m (or down, by
 /// under 1 %); `(0, 1)` for a state without water.
@@ -223,16 +295,16 @@ impl Outputs {
     /// the next frame gets index `next_frame` (0 for a new run; `state.next_output` of the
     /// checkpoint on resume). `state` is the state the attempt starts from (the bed at the
     /// gauges and the bottom particles are taken from it; a new run writes its gauge row at
-    /// t = 0 here). `depth_range` is the colour scale of the 2-D depth maps: pass
-    /// [`depth_scale`] of the scene's initial state (the one a new run starts from, rebuilt
-    /// on resume), so that it is the same in every frame and attempt of the run. Files a
-    /// crashed attempt wrote past the checkpoint are dropped.
+    /// t = 0 here). `scales` are the fixed plot axes: pass [`plot_scales`] of the scene's
+    /// initial state (the one a new run starts from, rebuilt on resume), so that they are the
+    /// same in every frame and attempt of the run. Files a crashed attempt wrote past the
+    /// checkpoint are dropped.
     pub fn open<const D: usize>(
         scene: &Scene,
         dir: impl AsRef<Path>,
         next_frame: u64,
         state: &State<D>,
-        depth_range: (f64, f64),
+        scales: PlotScales,
     ) -> Result<Outputs> {
         let dir = dir.as_ref().to_path_buf();
         let o = &scene.output;
@@ -349,6 +421,17 @@ impl Outputs {
         } else {
             None
         };
+        let mut scales = scales;
+        if let Some(o) = &overlay {
+            // the exact solution bounds the velocity better than the front-speed estimate
+            let n = 800;
+            let t = scene.time.end;
+            let us = (0..=n).map(|i| {
+                let x = o.x_min + (o.x_max - o.x_min) * i as f64 / n as f64;
+                o.exact.state(x, t).1
+            });
+            scales.velocity = padded(us.chain([0.0]));
+        }
         Ok(Outputs {
             dir,
             dim: D,
@@ -360,7 +443,11 @@ impl Outputs {
             gauge_at,
             plots,
             overlay,
-            depth_range,
+            scales,
+            x_range: match (scene.domain.min.as_slice(), scene.domain.max.as_slice()) {
+                ([x0], [x1]) => Some((*x0, *x1)),
+                _ => None,
+            },
             extent: match (scene.domain.min.as_slice(), scene.domain.max.as_slice()) {
                 ([x0, y0, ..], [x1, y1, ..]) => Some(((*x0, *x1), (*y0, *y1))),
                 _ => None,
@@ -413,6 +500,9 @@ impl Outputs {
                 let path = self.dir.join(PLOT_DIR).join(format!("profile_{k:06}.png"));
                 let mut opts = ProfileOptions {
                     title: self.title.clone(),
+                    x_range: self.x_range,
+                    elevation_range: Some(self.scales.elevation),
+                    velocity_range: Some(self.scales.velocity),
                     ..ProfileOptions::default()
                 };
                 if let Some(o) = &self.overlay {
@@ -430,7 +520,7 @@ impl Outputs {
                 let path = self.dir.join(PLOT_DIR).join(format!("depth_{k:06}.png"));
                 let opts = MapOptions {
                     title: self.title.clone(),
-                    range: Some(self.depth_range),
+                    range: Some(self.scales.depth),
                     extent: self.extent,
                     ..MapOptions::default()
                 };

@@ -287,6 +287,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let mut steps = 0u64;
     let mut not_converged = 0u64;
     let mut wall_returns = 0u64;
+    let mut limits: std::collections::BTreeMap<String, u64> = Default::default();
     let sample = |r: &Run<2>| -> [f64; 3] {
         let mut eta = [0.0; 3];
         for (k, g) in GAUGES.iter().enumerate() {
@@ -301,6 +302,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
         steps += 1;
         not_converged += u64::from(rep.nr_not_converged);
         wall_returns += u64::from(rep.wall_returns);
+        *limits.entry(format!("{:?}", rep.dt_limit)).or_default() += 1;
         let f = &r.state.fluid;
         let mut leaks = 0;
         for i in 0..f.len() {
@@ -338,6 +340,7 @@ fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
         "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} drifts turned back at a wall",
         leaked_ids.len()
     );
+    eprintln!("okushiri-2d: steps by the condition that set Δt: {limits:?}");
     let mut failures = Vec::new();
     for (k, (name, _)) in GAUGES.iter().enumerate() {
         let window: Vec<(f64, f64)> = series

@@ -26,7 +26,7 @@ pub mod walls;
 pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{Params, Stabilisation};
-pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport};
+pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport, TimeStepLimit};
 pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
 pub use walls::{keep_in_front, WallShape, Walls};

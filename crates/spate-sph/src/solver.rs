@@ -65,11 +65,29 @@ pub enum NumericalError {
     },
 }
 
+/// Which condition set a step's Δt (before any cut to land on an output time).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum TimeStepLimit {
+    /// The Courant condition `CFL·h/(|v| + c)` of a fluid particle.
+    #[default]
+    Courant,
+    /// The wall limit `CFL·0.5|r|²/|v·r|` of a particle and one of its ghosts.
+    Wall,
+    /// The Courant condition of an open boundary's buffer particles.
+    OpenBoundary,
+    /// The scene's maximum time step.
+    Maximum,
+    /// A fixed time step (`variable: false`).
+    Fixed,
+}
+
 /// What one step did (for progress events and diagnostics).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepReport {
     /// The time step taken.
     pub dt: f64,
+    /// The condition that set it.
+    pub dt_limit: TimeStepLimit,
     /// Whether this step ran the Newton–Raphson depth solve.
     pub newton_raphson: bool,
     /// Largest number of Newton–Raphson iterations a particle needed.
@@ -510,6 +528,7 @@ fn step_impl<
         0.0
     };
     let (mut cfl_dt, mut limiter) = courant_dt(p, st, bed_h_min);
+    let mut dt_limit = TimeStepLimit::Courant;
     if let Some((wl, grid)) = wall_parts::<D, WALLS>(sc, st) {
         // wall limit 0.5·|r|²/|v·r| over the ghosts (SCHEME.md §14 item 2, corrected)
         let f = &st.fluid;
@@ -547,6 +566,7 @@ fn step_impl<
         if wdt < cfl_dt {
             cfl_dt = wdt;
             limiter = wi;
+            dt_limit = TimeStepLimit::Wall;
         }
     }
     if OPEN {
@@ -554,13 +574,21 @@ fn step_impl<
             rebuild_open_grid::<D, OPEN>(sc, st); // first step after a resume
         }
         if let Some(ob) = st.open.as_ref() {
-            cfl_dt = cfl_dt.min(p.courant * ob.courant_limit(p.g, p.rho_w));
+            let odt = p.courant * ob.courant_limit(p.g, p.rho_w);
+            if odt < cfl_dt {
+                cfl_dt = odt;
+                dt_limit = TimeStepLimit::OpenBoundary;
+            }
         }
     }
-    let mut dt = if p.variable_dt {
-        cfl_dt.min(p.dt_max)
-    } else {
+    let mut dt = if !p.variable_dt {
+        dt_limit = TimeStepLimit::Fixed;
         p.dt_max
+    } else {
+        if p.dt_max < cfl_dt || cfl_dt.is_nan() {
+            dt_limit = TimeStepLimit::Maximum;
+        }
+        cfl_dt.min(p.dt_max)
     };
     let t_out = st.next_output as f64 * p.output_interval;
     let target = t_out.min(p.end_time);
@@ -910,6 +938,7 @@ fn step_impl<
     st.dt_prev = dt;
     let mut report = StepReport {
         dt,
+        dt_limit,
         newton_raphson: nr,
         nr_max_iterations: nr_max,
         nr_not_converged: nr_fail,

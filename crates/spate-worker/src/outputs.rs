@@ -239,7 +239,7 @@ fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
-    if !(lo <= hi) {
+    if lo > hi {
         return (0.0, 1.0);
     }
     let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };

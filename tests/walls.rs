@@ -85,6 +85,49 @@ fn still_water_in_a_closed_box_and_a_45_degree_tank() {
     );
 }
 
+/// A supercritical thin sheet (2 mm deep, 1.5 m/s towards x = 1 and 0.5 m/s towards y = 0,
+/// Froude ≈ 11) slams into a corner of the closed box: the ghosts' repulsion scales with the
+/// depth, so the sheet feels little of it, piles up at the walls and its particles' h shrinks
+/// below the virtual particle spacing. Every drift is checked against the walls' geometry,
+/// so no particle may ever end a step outside the box.
+#[test]
+fn a_thin_supercritical_sheet_slamming_into_a_corner_stays_inside() {
+    let mut sc = scene("still-water-box-2d");
+    sc.name = "thin-sheet-corner-2d".into();
+    sc.time.end = 1.5;
+    sc.time.output_interval = 0.5;
+    sc.fluid = serde_json::from_str(
+        r#"[{"type": "block_2d", "origin": [0.3, 0.2], "size": [0.6, 0.6], "spacing": 0.02,
+             "surface": [0.002, 0.002, 0.002, 0.002], "u": [1.5, 1.5, 1.5, 1.5],
+             "v": [-0.5, -0.5, -0.5, -0.5]}]"#,
+    )
+    .expect("fluid region");
+    let mut run = build2(&sc);
+    let n0 = run.state.fluid.len();
+    let m0 = run.state.total_mass();
+    let (mut outside, mut turned, mut steps) = (0usize, 0u64, 0u64);
+    let h_start = run.state.fluid.h[0];
+    let mut h_min = f64::INFINITY;
+    run_to_output(&mut run, u64::MAX, |r, rep| {
+        let f = &r.state.fluid;
+        outside +=
+            f.x.iter()
+                .filter(|x| !(0.0..=1.0).contains(&x[0]) || !(0.0..=1.0).contains(&x[1]))
+                .count();
+        turned += u64::from(rep.wall_returns);
+        steps += 1;
+        h_min = f.h.iter().copied().fold(h_min, f64::min);
+    });
+    eprintln!(
+        "thin sheet into a corner: {steps} steps, {turned} drifts turned back at a wall, h from {h_start:.4} down to {h_min:.4} m (wall spacing 0.01 m), {outside} particle-steps outside"
+    );
+    assert_eq!(outside, 0, "particles ended a step outside the box");
+    assert!(turned > 0, "the sheet must actually reach the walls");
+    assert_eq!(run.state.fluid.len(), n0);
+    assert_eq!(run.state.total_mass(), m0);
+    assert!(all_finite(&run));
+}
+
 #[test]
 fn sloshing_tank_leaks_no_particle_in_sixty_seconds() {
     let mut run = build2(&scene("sloshing-tank-2d"));

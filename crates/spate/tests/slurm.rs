@@ -485,7 +485,10 @@ fn refined_scene(dir: &std::path::Path, f: f64) -> std::path::PathBuf {
 /// The headline test with the real worker: a scene whose work is longer than its 1-minute
 /// slot. Slurm's `--signal=B:USR1@30` reaches the worker, it checkpoints and exits 75, Slurm
 /// requeues it, it resumes, and the output is bit-identical to an uninterrupted run. The scene
-/// is refined until the uninterrupted run takes at least 40 s on this machine and build.
+/// is refined until the uninterrupted run needs at least 40 s of wall time even on all the
+/// machine's cores: its CPU seconds divided by the core count, a lower bound on the wall
+/// time of the same work under Slurm whatever else runs on the machine (a bound from wall
+/// time alone fails when the calibration runs on a busy machine and the job on an idle one).
 #[test]
 fn real_worker_longer_than_its_slot() {
     if !have_slurm("real_worker_longer_than_its_slot") {
@@ -494,23 +497,27 @@ fn real_worker_longer_than_its_slot() {
     let worker = common::real_worker();
     let e = Env::new();
     let scenes = e.tmp.path().join("scenes");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
     let mut f = 5.0;
     let (scene, reference, wall) = loop {
         let scene = refined_scene(&scenes, f);
         let dir = e.tmp.path().join(format!("reference-{f:.2}"));
         let t0 = Instant::now();
-        let out = common::real_reference(&worker, &scene, &dir);
+        let (out, cpu) = common::real_reference_cpu(&worker, &scene, &dir);
         let w = t0.elapsed().as_secs_f64();
-        eprintln!("spacing / {f:.2}: uninterrupted run {w:.1} s");
-        if w >= 40.0 {
+        let least = cpu / cores;
+        eprintln!(
+            "spacing / {f:.2}: uninterrupted run {w:.1} s, {cpu:.1} CPU-s: at least {least:.1} s on {cores} cores"
+        );
+        if least >= 40.0 {
             break (scene, out, w);
         }
         assert!(
             f < 500.0,
-            "cannot make the scene long enough (spacing / {f:.0} took {w:.1} s)"
+            "cannot make the scene long enough (spacing / {f:.0} took {cpu:.1} CPU-s)"
         );
         // work ~ f^2 (particles x steps)
-        f *= ((48.0 / w.max(0.5)).sqrt()).clamp(1.1, 4.0);
+        f *= ((48.0 / least.max(0.25)).sqrt()).clamp(1.1, 4.0);
     };
     let run = |args: &[&str]| {
         let o = e.cmd(args).env("SPATE_WORKER", &worker).output().unwrap();

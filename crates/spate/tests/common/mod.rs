@@ -260,6 +260,36 @@ pub fn real_reference(worker: &Path, scene: &Path, dir: &Path) -> PathBuf {
     dir.join("output")
 }
 
+/// [`real_reference`], also returning the CPU seconds (user + system, all threads) the
+/// worker used, from `wait4` on that one child: unlike wall time, this hardly depends on
+/// what else the machine is doing.
+#[allow(clippy::zombie_processes)] // reaped by wait4, which clippy does not see
+pub fn real_reference_cpu(worker: &Path, scene: &Path, dir: &Path) -> (PathBuf, f64) {
+    let child = Command::new(worker)
+        .arg("--scene")
+        .arg(scene)
+        .arg("--dir")
+        .arg(dir)
+        .arg("-q")
+        .spawn()
+        .expect("run spate-worker");
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: rusage is plain data; wait4 fills it for our own child, which nothing else waits for
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(r, pid, "wait4: {}", std::io::Error::last_os_error());
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "uninterrupted reference run failed: wait status {status}"
+    );
+    let secs = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
+    (
+        dir.join("output"),
+        secs(usage.ru_utime) + secs(usage.ru_stime),
+    )
+}
+
 /// Number of `start` events in a job's log.
 pub fn start_events(e: &Env, id: &str) -> usize {
     let p = e.store().job(id).expect("job").log_path();

@@ -210,8 +210,10 @@ fn fixed_or_padded(fixed: Option<(f64, f64)>, vals: Vec<f64>) -> (f64, f64) {
     (a.min(lo), b.max(hi))
 }
 
-/// (min, max) of the finite values, padded by 5 % (or ±1 / ±10 % when the range is empty).
-fn padded_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+/// (min, max) of the finite values, padded by 5 % (or ±1 / ±10 % when the range is empty):
+/// the axis range every plot uses by default, public so that callers fixing an axis for a
+/// whole run pick it the same way.
+pub fn padded_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
         lo = lo.min(v);

@@ -420,8 +420,8 @@ impl<'a, const D: usize> Driver<'a, D> {
         let load_t = Instant::now();
         let start = self.choose_start(&expect)?;
         let write_frames = self.scene.output.csv;
-        // From the scene's initial state, which every attempt rebuilds: one colour scale for
-        // the whole run.
+        // From the scene's initial state, which every attempt rebuilds: the same plot axes and
+        // colour scale for the whole run.
         let scales = crate::outputs::plot_scales(&fresh.state, rho_w, fresh.solver.params().g);
         let (mut solver, mut state, resumed_from): (Solver<D>, State<D>, Option<PathBuf>) =
             match start {

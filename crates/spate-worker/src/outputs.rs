@@ -42,18 +42,19 @@
 //! `V = m/ρ` for depth, surface b + d, u and v. A gauge that no particle reaches is dry:
 //! depth 0, velocity 0, surface = the bed elevation there.
 //!
-//! ## Colour scale of the depth maps
+//! ## Colour scale and axes of the plots
 //!
 //! The 2-D depth maps of a run share one colour scale: from 0 to the largest depth of the
-//! scene's initial state, rounded up to 1, 2, 2.5 or 5 × 10ⁿ m (see [`depth_scale`]). It is
-//! computed from the initial state the scene builds, so it is the same in every attempt of a
-//! run; depths above it are drawn in the top colour.
+//! scene's initial state, rounded up to 1, 2, 2.5 or 5 × 10ⁿ m (see [`depth_scale`]); depths
+//! above it are drawn in the top colour. The 1-D profiles share their axes ([`PlotScales`]).
+//! Both are computed from the initial state the scene builds, so they are the same in every
+//! attempt of a run.
 
 use std::path::{Path, PathBuf};
 
 use spate_output::plot::{
-    plot_depth_map, plot_gauges, plot_profile_1d, GaugePanel, GaugePlotOptions, MapOptions,
-    ProfileOptions,
+    padded_range, plot_depth_map, plot_gauges, plot_profile_1d, GaugePanel, GaugePlotOptions,
+    MapOptions, ProfileOptions,
 };
 use spate_output::{
     read_gauges, shepard_grid, write_grd_set, Frame, Gauge, GaugeResume, GaugeSample, GaugeWriter,
@@ -99,6 +100,19 @@ struct Overlay {
     x_min: f64,
     x_max: f64,
     label: String,
+}
+
+impl Overlay {
+    /// The exact `(x, (surface, u))` at 801 points across the domain at time `t`.
+    fn sample(&self, t: f64) -> Vec<(f64, (f64, f64))> {
+        let n = 800;
+        (0..=n)
+            .map(|i| {
+                let x = self.x_min + (self.x_max - self.x_min) * i as f64 / n as f64;
+                (x, self.exact.state(x, t))
+            })
+            .collect()
+    }
 }
 
 /// The outputs of one attempt, opened from the scene's `output` section.
@@ -183,7 +197,8 @@ fn interpolate(
 pub struct PlotScales {
     /// Colour scale of the 2-D depth maps ([`depth_scale`]).
     pub depth: (f64, f64),
-    /// Elevation axis of the 1-D profiles: the lowest bed to the highest surface, padded 5 %.
+    /// Elevation axis of the 1-D profiles: the lowest bed to the highest surface, padded 5 %
+    /// ([`padded_range`], as the plots pad their own axes).
     pub elevation: (f64, f64),
     /// Velocity axis of the 1-D profiles: the initial velocities and 0, widened on both sides
     /// by `2√(g·d_max)`, the front speed of a dam break onto a dry bed (the fastest a flow
@@ -227,23 +242,9 @@ pub fn plot_scales<const D: usize>(initial: &State<D>, rho_w: f64, g: f64) -> Pl
             .fold((0.0_f64, 0.0_f64), |(a, b), u| (a.min(u), b.max(u)));
     PlotScales {
         depth: depth_scale(initial, rho_w),
-        elevation: padded(bed.chain(surface)),
+        elevation: padded_range(bed.chain(surface)),
         velocity: (u_lo - c, u_hi + c),
     }
-}
-
-/// (min, max) of the finite values padded by 5 % of the span; (−1, 1) around a single value.
-fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if lo > hi {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
-    (lo - pad, hi + pad)
 }
 
 /// The colour scale of a run's 2-D depth maps: `(0, top)` with `top` the largest depth of
@@ -424,13 +425,8 @@ impl Outputs {
         let mut scales = scales;
         if let Some(o) = &overlay {
             // the exact solution bounds the velocity better than the front-speed estimate
-            let n = 800;
-            let t = scene.time.end;
-            let us = (0..=n).map(|i| {
-                let x = o.x_min + (o.x_max - o.x_min) * i as f64 / n as f64;
-                o.exact.state(x, t).1
-            });
-            scales.velocity = padded(us.chain([0.0]));
+            let us = o.sample(scene.time.end).into_iter().map(|(_, s)| s.1);
+            scales.velocity = padded_range(us.chain([0.0]));
         }
         Ok(Outputs {
             dir,
@@ -506,10 +502,7 @@ impl Outputs {
                     ..ProfileOptions::default()
                 };
                 if let Some(o) = &self.overlay {
-                    let n = 800;
-                    let xs = (0..=n).map(|i| o.x_min + (o.x_max - o.x_min) * i as f64 / n as f64);
-                    let st: Vec<(f64, (f64, f64))> =
-                        xs.map(|x| (x, o.exact.state(x, frame.time))).collect();
+                    let st = o.sample(frame.time);
                     opts.exact_surface = Some(st.iter().map(|(x, s)| (*x, s.0)).collect());
                     opts.exact_velocity = Some(st.iter().map(|(x, s)| (*x, s.1)).collect());
                     opts.exact_label = Some(o.label.clone());

@@ -1,9 +1,11 @@
-//! The parts a scene can switch on, as compile-time components.
+//! The parts a scene can switch on.
 //!
-//! A run's model is chosen once, in [`crate::Solver::new`]: stabilisation is a type, MUSCL,
-//! bed and friction are `const bool` parameters of the generic step, so a flat, frictionless
-//! scene without MUSCL compiles to a step with no bed, friction or gradient code in its loops
-//! and allocates none of their arrays.
+//! A run's model is chosen once, in [`crate::Solver::new`]. The stabilisation is a type and
+//! MUSCL a `const bool` of the two pair sweeps (acceleration; Ω and gradients), the only code
+//! monomorphised per model. Bed, friction, walls and open boundaries are run-time flags of
+//! [`ModelChoice`] tested once per stage or per particle, never per pair, so a flat,
+//! frictionless, wall-less scene still runs none of their sweeps and allocates none of
+//! their arrays.
 
 use crate::params::Stabilisation;
 

@@ -1,4 +1,4 @@
-//! The run-time solver: one generic step, monomorphised per model and picked once.
+//! The run-time solver: one step for every model; only its pair sweeps are monomorphised, per stabilisation and MUSCL, and picked once.
 
 use crate::kernel::{dw_dr, w, w0, Scaled};
 use crate::model::{
@@ -108,13 +108,6 @@ pub struct StepReport {
     pub finished: bool,
 }
 
-type StepFn<const D: usize> = fn(
-    &mut Scratch<D>,
-    &Params,
-    &mut State<D>,
-    &mut dyn StageObserver,
-) -> Result<StepReport, NumericalError>;
-
 /// Caches that are derived from the state and never need checkpointing.
 struct Scratch<const D: usize> {
     /// Neighbour lists for the current positions (valid for the current `h`).
@@ -133,98 +126,62 @@ struct Scratch<const D: usize> {
 pub struct Solver<const D: usize> {
     params: Params,
     model: ModelChoice,
-    step_fn: StepFn<D>,
-    init_fn: InitFn<D>,
+    loops: PairLoops<D>,
     scratch: Scratch<D>,
 }
 
-type InitFn<const D: usize> = fn(&mut Scratch<D>, &Params, &mut State<D>);
+/// One fluid particle's rates from the acceleration sweep: acceleration (pressure,
+/// stabilisation, bed slope), continuity rate `ar`, and the Manning coefficient `k` of
+/// `S_f = k·v` (applied semi-implicitly in the kick).
+type Rate<const D: usize> = (Vector<D>, f64, f64);
 
-/// The step and initialisation monomorphised for one combination of parts. The four
-/// `sel_*` functions turn the run-time choice into const generics once, at assembly.
-fn fns<
-    const D: usize,
-    S: StabilisationTerm,
-    const MUSCL: bool,
-    const BED: bool,
-    const FRIC: bool,
-    const WALLS: bool,
-    const OPEN: bool,
->() -> (StepFn<D>, InitFn<D>) {
-    (
-        step_impl::<D, S, MUSCL, BED, FRIC, WALLS, OPEN>,
-        init_impl::<D, S, MUSCL, BED, FRIC, WALLS, OPEN>,
-    )
+/// The acceleration sweep for one stabilisation and MUSCL choice.
+type MomentumFn<const D: usize> =
+    fn(&Scratch<D>, &Params, ModelChoice, &State<D>, &NeighbourLists) -> Vec<Rate<D>>;
+
+/// Ω and the MUSCL gradients after the depth solve, for one stabilisation and MUSCL choice.
+type FinishFn<const D: usize> = fn(&mut Scratch<D>, &Params, &mut State<D>);
+
+/// The pair loops of a model: the only code monomorphised per model part.
+///
+/// Only the choices that change the inner loop over neighbour pairs are compile-time (the
+/// stabilisation term and MUSCL: 3 × 2 copies of two sweeps per dimension). Bed, friction,
+/// walls and open boundaries are run-time flags tested once per stage or once per particle,
+/// never per pair: a scene without them still runs none of their sweeps and allocates none
+/// of their arrays, and the build compiles 12 sweeps per dimension instead of 192 whole steps.
+#[derive(Clone, Copy)]
+struct PairLoops<const D: usize> {
+    momentum: MomentumFn<D>,
+    finish: FinishFn<D>,
 }
 
-fn sel_o<
-    const D: usize,
-    S: StabilisationTerm,
-    const M: bool,
-    const B: bool,
-    const F: bool,
-    const W: bool,
->(
-    o: bool,
-) -> (StepFn<D>, InitFn<D>) {
-    if o {
-        fns::<D, S, M, B, F, W, true>()
-    } else {
-        fns::<D, S, M, B, F, W, false>()
+fn loops_for<const D: usize, S: StabilisationTerm, const MUSCL: bool>() -> PairLoops<D> {
+    PairLoops {
+        momentum: momentum_rates::<D, S, MUSCL>,
+        finish: finish_density::<D, S, MUSCL>,
     }
 }
 
-fn sel_w<const D: usize, S: StabilisationTerm, const M: bool, const B: bool, const F: bool>(
-    w: bool,
-    o: bool,
-) -> (StepFn<D>, InitFn<D>) {
-    if w {
-        sel_o::<D, S, M, B, F, true>(o)
+fn loops_muscl<const D: usize, S: StabilisationTerm>(muscl: bool) -> PairLoops<D> {
+    if muscl {
+        loops_for::<D, S, true>()
     } else {
-        sel_o::<D, S, M, B, F, false>(o)
+        loops_for::<D, S, false>()
     }
 }
 
-fn sel_f<const D: usize, S: StabilisationTerm, const M: bool, const B: bool>(
-    f: bool,
-    w: bool,
-    o: bool,
-) -> (StepFn<D>, InitFn<D>) {
-    if f {
-        sel_w::<D, S, M, B, true>(w, o)
-    } else {
-        sel_w::<D, S, M, B, false>(w, o)
-    }
-}
-
-fn sel_b<const D: usize, S: StabilisationTerm, const M: bool>(
-    m: ModelChoice,
-) -> (StepFn<D>, InitFn<D>) {
-    if m.bed {
-        sel_f::<D, S, M, true>(m.friction, m.walls, m.open)
-    } else {
-        sel_f::<D, S, M, false>(m.friction, m.walls, m.open)
-    }
-}
-
-fn sel_m<const D: usize, S: StabilisationTerm>(m: ModelChoice) -> (StepFn<D>, InitFn<D>) {
-    if m.muscl {
-        sel_b::<D, S, true>(m)
-    } else {
-        sel_b::<D, S, false>(m)
-    }
-}
-
-/// The step and initialisation for a model in `D` dimensions.
-fn select<const D: usize>(model: ModelChoice) -> (StepFn<D>, InitFn<D>) {
+/// The pair loops for a model in `D` dimensions.
+fn select<const D: usize>(model: ModelChoice) -> PairLoops<D> {
     match model.stabilisation {
-        Stabilisation::ArtificialViscosity { .. } => sel_m::<D, ArtificialViscosity>(model),
-        Stabilisation::LaxFriedrichs => sel_m::<D, LaxFriedrichs>(model),
-        Stabilisation::TwoShockRiemann => sel_m::<D, TwoShockRiemann>(model),
+        Stabilisation::ArtificialViscosity { .. } => {
+            loops_muscl::<D, ArtificialViscosity>(model.muscl)
+        }
+        Stabilisation::LaxFriedrichs => loops_muscl::<D, LaxFriedrichs>(model.muscl),
+        Stabilisation::TwoShockRiemann => loops_muscl::<D, TwoShockRiemann>(model.muscl),
     }
 }
 
-/// [`select`] behind a non-generic function: every monomorphised step is compiled once, in
+/// [`select`] behind a non-generic function: every monomorphised sweep is compiled once, in
 /// this crate, instead of again in every crate that builds a `Solver<D>` (release builds do
 /// not share generic instances between crates). `Solver::new` downcasts to its own `D`.
 fn select_any(model: ModelChoice, dim: usize) -> Box<dyn std::any::Any> {
@@ -247,8 +204,8 @@ impl<const D: usize> Solver<D> {
             walls: state.walls.is_some(),
             open: state.open.is_some(),
         };
-        let (step_fn, init_fn) = *select_any(model, D)
-            .downcast::<(StepFn<D>, InitFn<D>)>()
+        let loops = *select_any(model, D)
+            .downcast::<PairLoops<D>>()
             .unwrap_or_else(|_| panic!("the solver is built for D = 1 and 2, not {D}"));
         let wall_grid = state.walls.as_ref().map(|w| {
             let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
@@ -264,8 +221,7 @@ impl<const D: usize> Solver<D> {
         Solver {
             params,
             model,
-            step_fn,
-            init_fn,
+            loops,
             scratch: Scratch {
                 lists: None,
                 bed_grid,
@@ -289,7 +245,13 @@ impl<const D: usize> Solver<D> {
     /// Bring a freshly built state to a consistent `t = 0`: bed at the particles, depth by
     /// summation (Newton–Raphson), Ω and MUSCL gradients.
     pub fn initialise(&mut self, state: &mut State<D>) {
-        (self.init_fn)(&mut self.scratch, &self.params, state)
+        init_impl(
+            &mut self.scratch,
+            &self.params,
+            self.model,
+            self.loops,
+            state,
+        )
     }
 
     /// Advance one step; the step is cut to land exactly on the next output time or the end.
@@ -305,7 +267,14 @@ impl<const D: usize> Solver<D> {
         state: &mut State<D>,
         observer: &mut dyn StageObserver,
     ) -> Result<StepReport, NumericalError> {
-        let r = (self.step_fn)(&mut self.scratch, &self.params, state, observer);
+        let r = step_impl(
+            &mut self.scratch,
+            &self.params,
+            self.model,
+            self.loops,
+            state,
+            observer,
+        );
         observer.end_step();
         r
     }
@@ -316,36 +285,27 @@ impl<const D: usize> Solver<D> {
     }
 }
 
-/// The walls and their grid when the model has walls (`None` compiles the wall code away).
+/// The walls and their grid when the model has walls (`None`: no wall code runs).
 #[inline(always)]
-fn wall_parts<'a, const D: usize, const WALLS: bool>(
+fn wall_parts<'a, const D: usize>(
     sc: &'a Scratch<D>,
     st: &'a State<D>,
 ) -> Option<(&'a crate::walls::Walls<D>, &'a CellGrid<D>)> {
-    if WALLS {
-        st.walls.as_ref().zip(sc.wall_grid.as_ref())
-    } else {
-        None
-    }
+    st.walls.as_ref().zip(sc.wall_grid.as_ref())
 }
 
-/// The open boundaries and their grid when the model has them (`None` compiles the buffer
-/// code away).
+/// The open boundaries and their grid when the model has them (`None`: no buffer code runs).
 #[inline(always)]
-fn open_parts<'a, const D: usize, const OPEN: bool>(
+fn open_parts<'a, const D: usize>(
     sc: &'a Scratch<D>,
     st: &'a State<D>,
 ) -> Option<(&'a OpenBoundaries<D>, &'a CellGrid<D>)> {
-    if OPEN {
-        st.open.as_ref().zip(sc.open_grid.as_ref())
-    } else {
-        None
-    }
+    st.open.as_ref().zip(sc.open_grid.as_ref())
 }
 
 /// Rebuild the grid over the buffer particles (after they moved or changed).
-fn rebuild_open_grid<const D: usize, const OPEN: bool>(sc: &mut Scratch<D>, st: &State<D>) {
-    if OPEN {
+fn rebuild_open_grid<const D: usize>(sc: &mut Scratch<D>, st: &State<D>) {
+    if st.open.is_some() {
         sc.open_grid = st.open.as_ref().map(|o| o.grid());
     }
 }
@@ -420,25 +380,19 @@ fn position_vec<const D: usize>(x: &Vector<D>) -> Vec<f64> {
     x.iter().copied().collect()
 }
 
-fn init_impl<
-    const D: usize,
-    S: StabilisationTerm,
-    const MUSCL: bool,
-    const BED: bool,
-    const FRIC: bool,
-    const WALLS: bool,
-    const OPEN: bool,
->(
+fn init_impl<const D: usize>(
     sc: &mut Scratch<D>,
     p: &Params,
+    model: ModelChoice,
+    loops: PairLoops<D>,
     st: &mut State<D>,
 ) {
     let n = st.fluid.len();
     st.fluid.alpha.resize(n, 0.0);
-    if BED {
+    if model.bed {
         interpolate_bed(sc, st);
     }
-    rebuild_open_grid::<D, OPEN>(sc, st);
+    rebuild_open_grid(sc, st);
     // Anchor the h–ρ relation on the summation at h0: ρ0 = ρ = Σ m W(h0), h = h0. Interior
     // particles read their nominal depth (masses were set for that); particles at a shoreline
     // or a dry front read a truncated sum, and anchoring there keeps their h at h0 instead of
@@ -447,8 +401,8 @@ fn init_impl<
     let reach: Vec<f64> = st.fluid.h0.iter().map(|h| h * REACH_MARGIN).collect();
     let lists = NeighbourLists::build(&st.fluid.x, &reach);
     let f = &st.fluid;
-    let walls = wall_parts::<D, WALLS>(sc, st);
-    let open = open_parts::<D, OPEN>(sc, st);
+    let walls = wall_parts(sc, st);
+    let open = open_parts(sc, st);
     let sums: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -485,28 +439,22 @@ fn init_impl<
     let h0 = st.fluid.h0.clone();
     st.fluid.h.copy_from_slice(&h0);
     sc.lists = Some(lists);
-    if OPEN {
+    if model.open {
         let (fl, time) = (&st.fluid, st.time);
         if let Some(ob) = st.open.as_mut() {
             ob.update(fl, time, p.g, p.rho_w);
         }
     }
-    finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
+    (loops.finish)(sc, p, st);
     st.initial_mass = st.total_mass();
 }
 
 #[allow(clippy::too_many_lines)]
-fn step_impl<
-    const D: usize,
-    S: StabilisationTerm,
-    const MUSCL: bool,
-    const BED: bool,
-    const FRIC: bool,
-    const WALLS: bool,
-    const OPEN: bool,
->(
+fn step_impl<const D: usize>(
     sc: &mut Scratch<D>,
     p: &Params,
+    model: ModelChoice,
+    loops: PairLoops<D>,
     st: &mut State<D>,
     obs: &mut dyn StageObserver,
 ) -> Result<StepReport, NumericalError> {
@@ -517,9 +465,8 @@ fn step_impl<
             step: st.step,
         });
     }
-    let stab = S::from_choice(p.stabilisation);
     // ---- 1. time step, cut to the next output time or the end time -------------------
-    let bed_h_min = if BED {
+    let bed_h_min = if model.bed {
         st.bottom
             .as_ref()
             .map(|b| b.h.iter().cloned().fold(f64::INFINITY, f64::min))
@@ -529,7 +476,7 @@ fn step_impl<
     };
     let (mut cfl_dt, mut limiter) = courant_dt(p, st, bed_h_min);
     let mut dt_limit = TimeStepLimit::Courant;
-    if let Some((wl, grid)) = wall_parts::<D, WALLS>(sc, st) {
+    if let Some((wl, grid)) = wall_parts(sc, st) {
         // wall limit 0.5·|r|²/|v·r| over the ghosts (SCHEME.md §14 item 2, corrected)
         let f = &st.fluid;
         let (wdt, wi) = (0..f.len())
@@ -569,9 +516,9 @@ fn step_impl<
             dt_limit = TimeStepLimit::Wall;
         }
     }
-    if OPEN {
+    if model.open {
         if sc.open_grid.is_none() {
-            rebuild_open_grid::<D, OPEN>(sc, st); // first step after a resume
+            rebuild_open_grid(sc, st); // first step after a resume
         }
         if let Some(ob) = st.open.as_ref() {
             let odt = p.courant * ob.courant_limit(p.g, p.rho_w);
@@ -621,9 +568,187 @@ fn step_impl<
     }
     obs.enter(Stage::Momentum);
     let lists = sc.lists.as_ref().expect("lists were just built");
+    let rates = (loops.momentum)(sc, p, model, st, lists);
+
+    // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
+    obs.enter(Stage::Integrate);
+    let kick = 0.5 * (dt + st.dt_prev);
+    let fric = model.friction;
+    // no particle may end a step behind a wall: a near-dry particle feels almost no ghost
+    // pressure, so every drift is checked against the walls' exact geometry
+    let shapes: &[crate::walls::WallShape] = if model.walls { &p.wall_shapes } else { &[] };
+    let wall_returns: u32 = {
+        // per particle and independent: parallel, same bits for any thread count
+        let fl = &mut st.fluid;
+        (
+            fl.v_half.par_iter_mut(),
+            fl.v.par_iter_mut(),
+            fl.x.par_iter_mut(),
+        )
+            .into_par_iter()
+            .zip(rates.par_iter())
+            .map(|((v_half, v, x), (a, _, k))| {
+                if fric {
+                    // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
+                    let vh = (*v_half + a * kick) / (1.0 + kick * k);
+                    *v_half = vh;
+                    *v = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
+                } else {
+                    let vh = *v_half + a * kick;
+                    *v_half = vh;
+                    *v = vh + a * (0.5 * dt);
+                }
+                let from = *x;
+                *x += *v_half * dt;
+                u32::from(!shapes.is_empty() && keep_in_front(shapes, &from, x, v, v_half))
+            })
+            .sum()
+    };
+
+    // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
+    let mut rho_pred: Vec<f64> = rates
+        .par_iter()
+        .zip(st.fluid.rho.par_iter())
+        .map(|(r, rho)| rho * (dt * r.1).exp())
+        .collect();
+    drop(rates);
+    let mut exchange = crate::open::Exchange::default();
+    if model.open {
+        obs.enter(Stage::OpenBoundaries);
+        if let Some(ob) = st.open.as_mut() {
+            ob.drift(dt);
+            let t_new = if hits_target { target } else { st.time + dt };
+            exchange = ob.exchange(
+                &mut st.fluid,
+                &mut rho_pred,
+                t_new,
+                p.g,
+                p.rho_w,
+                (&p.domain_min, &p.domain_max),
+            );
+            if exchange.entered > 0 || exchange.left > 0 {
+                sc.lists = None; // indices shifted or particles added
+            }
+        }
+        rebuild_open_grid(sc, st);
+        obs.enter(Stage::Integrate);
+    }
     let f = &st.fluid;
-    let walls = wall_parts::<D, WALLS>(sc, st);
-    let open = open_parts::<D, OPEN>(sc, st);
+    // the tests run in parallel; the ledger is then written in index order, as before
+    let gone: Vec<(usize, RemovalCause)> = (0..f.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let x = &f.x[i];
+            let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
+            if outside {
+                Some((i, RemovalCause::LeftDomain))
+            } else if h_of_rho::<D>(f.h0[i], f.rho0[i], rho_pred[i]) > p.h_cap_factor * f.h0[i] {
+                Some((i, RemovalCause::HCap))
+            } else {
+                None
+            }
+        })
+        .collect();
+    let mut removed = gone.len() as u32;
+    if removed > 0 {
+        let mut keep = vec![true; st.fluid.len()];
+        for &(i, c) in &gone {
+            keep[i] = false;
+            st.ledger.record(c, st.fluid.mass[i]);
+        }
+        st.fluid.retain(&keep);
+        retain_vec(&mut rho_pred, &keep);
+    }
+    if model.bed {
+        obs.enter(Stage::Bed);
+        let lost = interpolate_bed(sc, st);
+        obs.enter(Stage::Integrate);
+        if !lost.is_empty() {
+            let mut keep = vec![true; st.fluid.len()];
+            for &i in &lost {
+                keep[i] = false;
+                st.ledger
+                    .record(RemovalCause::NoBedSupport, st.fluid.mass[i]);
+            }
+            removed += lost.len() as u32;
+            st.fluid.retain(&keep);
+            retain_vec(&mut rho_pred, &keep);
+        }
+    }
+    if st.fluid.is_empty() {
+        return Err(NumericalError::NoParticles {
+            time: st.time + dt,
+            step: st.step + 1,
+        });
+    }
+
+    // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
+    let nr = st.step.is_multiple_of(u64::from(p.nr_every_steps.max(1)));
+    if removed > 0 {
+        sc.lists = None; // indices shifted
+    }
+    obs.enter(Stage::Density);
+    let (nr_max, nr_fail) = density_solve::<D>(sc, p, st, &rho_pred, nr, obs);
+    if model.open {
+        obs.enter(Stage::OpenBoundaries);
+        let fl = &st.fluid;
+        let t_new = if hits_target { target } else { st.time + dt };
+        if let Some(ob) = st.open.as_mut() {
+            ob.update(fl, t_new, p.g, p.rho_w);
+        }
+    }
+    obs.enter(Stage::Gradients);
+    (loops.finish)(sc, p, st);
+
+    // ---- 6. time, counters, checks ---------------------------------------------------
+    obs.enter(Stage::Checks);
+    st.step += 1;
+    st.dt_prev = dt;
+    let mut report = StepReport {
+        dt,
+        dt_limit,
+        newton_raphson: nr,
+        nr_max_iterations: nr_max,
+        nr_not_converged: nr_fail,
+        removed,
+        entered: exchange.entered,
+        left: exchange.left,
+        wall_returns,
+        output: None,
+        finished: false,
+    };
+    if hits_target {
+        st.time = target;
+        if target == t_out {
+            report.output = Some(st.next_output);
+            st.next_output += 1;
+        }
+        if target >= p.end_time {
+            report.finished = true;
+        }
+    } else {
+        st.time += dt;
+    }
+    check_finite(st)?;
+    Ok(report)
+}
+
+/// The acceleration sweep at level n (SCHEME.md §4.1–4.6, §5.3–5.4): pressure and
+/// stabilisation over fluid pairs, wall ghosts and buffer particles, then the bed slope
+/// source and the Manning coefficient per particle. Generic only over what changes the pair
+/// loop: the stabilisation term and MUSCL.
+#[allow(clippy::too_many_lines)]
+fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
+    sc: &Scratch<D>,
+    p: &Params,
+    model: ModelChoice,
+    st: &State<D>,
+    lists: &NeighbourLists,
+) -> Vec<Rate<D>> {
+    let stab = S::from_choice(p.stabilisation);
+    let f = &st.fluid;
+    let walls = wall_parts(sc, st);
+    let open = open_parts(sc, st);
     let g = p.g;
     let rw = p.rho_w;
     // per-particle constants, so the pair loop pays no sqrt, division or power per pair
@@ -641,7 +766,8 @@ fn step_impl<
             }
         })
         .collect();
-    let rates: Vec<(Vector<D>, f64, f64)> = (0..f.len())
+    let (bed, fric) = (model.bed, model.friction);
+    (0..f.len())
         .into_par_iter()
         .map(|i| {
             let xi = f.x[i];
@@ -785,14 +911,14 @@ fn step_impl<
                 });
             }
             // friction coefficient k with S_f = k·v (applied semi-implicitly in the kick)
-            let k = if FRIC {
-                let n = if BED { f.manning[i] } else { p.flat_manning };
+            let k = if fric {
+                let n = if bed { f.manning[i] } else { p.flat_manning };
                 let dd = di.max(p.friction_min_depth);
                 g * n * n * vi.norm() / dd.powf(4.0 / 3.0)
             } else {
                 0.0
             };
-            if BED {
+            if bed {
                 // slope source S_bed = [(g + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b (SCHEME.md §5.3)
                 let gb = f.bed_grad[i];
                 let hv = f.bed_hess[i] * vi;
@@ -801,168 +927,7 @@ fn step_impl<
             }
             (acc, ar, k)
         })
-        .collect();
-
-    // ---- 3. kick and drift (leap-frog, velocity staggered) ---------------------------
-    obs.enter(Stage::Integrate);
-    let kick = 0.5 * (dt + st.dt_prev);
-    // no particle may end a step behind a wall: a near-dry particle feels almost no ghost
-    // pressure, so every drift is checked against the walls' exact geometry
-    let shapes: &[crate::walls::WallShape] = if WALLS { &p.wall_shapes } else { &[] };
-    let wall_returns: u32 = {
-        // per particle and independent: parallel, same bits for any thread count
-        let fl = &mut st.fluid;
-        (
-            fl.v_half.par_iter_mut(),
-            fl.v.par_iter_mut(),
-            fl.x.par_iter_mut(),
-        )
-            .into_par_iter()
-            .zip(rates.par_iter())
-            .map(|((v_half, v, x), (a, _, k))| {
-                if FRIC {
-                    // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
-                    let vh = (*v_half + a * kick) / (1.0 + kick * k);
-                    *v_half = vh;
-                    *v = (vh + a * (0.5 * dt)) / (1.0 + 0.5 * dt * k);
-                } else {
-                    let vh = *v_half + a * kick;
-                    *v_half = vh;
-                    *v = vh + a * (0.5 * dt);
-                }
-                let from = *x;
-                *x += *v_half * dt;
-                u32::from(!shapes.is_empty() && keep_in_front(shapes, &from, x, v, v_half))
-            })
-            .sum()
-    };
-
-    // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
-    let mut rho_pred: Vec<f64> = rates
-        .par_iter()
-        .zip(st.fluid.rho.par_iter())
-        .map(|(r, rho)| rho * (dt * r.1).exp())
-        .collect();
-    drop(rates);
-    let mut exchange = crate::open::Exchange::default();
-    if OPEN {
-        obs.enter(Stage::OpenBoundaries);
-        if let Some(ob) = st.open.as_mut() {
-            ob.drift(dt);
-            let t_new = if hits_target { target } else { st.time + dt };
-            exchange = ob.exchange(
-                &mut st.fluid,
-                &mut rho_pred,
-                t_new,
-                p.g,
-                p.rho_w,
-                (&p.domain_min, &p.domain_max),
-            );
-            if exchange.entered > 0 || exchange.left > 0 {
-                sc.lists = None; // indices shifted or particles added
-            }
-        }
-        rebuild_open_grid::<D, OPEN>(sc, st);
-        obs.enter(Stage::Integrate);
-    }
-    let f = &st.fluid;
-    // the tests run in parallel; the ledger is then written in index order, as before
-    let gone: Vec<(usize, RemovalCause)> = (0..f.len())
-        .into_par_iter()
-        .filter_map(|i| {
-            let x = &f.x[i];
-            let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
-            if outside {
-                Some((i, RemovalCause::LeftDomain))
-            } else if h_of_rho::<D>(f.h0[i], f.rho0[i], rho_pred[i]) > p.h_cap_factor * f.h0[i] {
-                Some((i, RemovalCause::HCap))
-            } else {
-                None
-            }
-        })
-        .collect();
-    let mut removed = gone.len() as u32;
-    if removed > 0 {
-        let mut keep = vec![true; st.fluid.len()];
-        for &(i, c) in &gone {
-            keep[i] = false;
-            st.ledger.record(c, st.fluid.mass[i]);
-        }
-        st.fluid.retain(&keep);
-        retain_vec(&mut rho_pred, &keep);
-    }
-    if BED {
-        obs.enter(Stage::Bed);
-        let lost = interpolate_bed(sc, st);
-        obs.enter(Stage::Integrate);
-        if !lost.is_empty() {
-            let mut keep = vec![true; st.fluid.len()];
-            for &i in &lost {
-                keep[i] = false;
-                st.ledger
-                    .record(RemovalCause::NoBedSupport, st.fluid.mass[i]);
-            }
-            removed += lost.len() as u32;
-            st.fluid.retain(&keep);
-            retain_vec(&mut rho_pred, &keep);
-        }
-    }
-    if st.fluid.is_empty() {
-        return Err(NumericalError::NoParticles {
-            time: st.time + dt,
-            step: st.step + 1,
-        });
-    }
-
-    // ---- 5. depth: predictor, Newton–Raphson on its steps ----------------------------
-    let nr = st.step.is_multiple_of(u64::from(p.nr_every_steps.max(1)));
-    if removed > 0 {
-        sc.lists = None; // indices shifted
-    }
-    obs.enter(Stage::Density);
-    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr, obs);
-    if OPEN {
-        obs.enter(Stage::OpenBoundaries);
-        let fl = &st.fluid;
-        let t_new = if hits_target { target } else { st.time + dt };
-        if let Some(ob) = st.open.as_mut() {
-            ob.update(fl, t_new, p.g, p.rho_w);
-        }
-    }
-    obs.enter(Stage::Gradients);
-    finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
-
-    // ---- 6. time, counters, checks ---------------------------------------------------
-    obs.enter(Stage::Checks);
-    st.step += 1;
-    st.dt_prev = dt;
-    let mut report = StepReport {
-        dt,
-        dt_limit,
-        newton_raphson: nr,
-        nr_max_iterations: nr_max,
-        nr_not_converged: nr_fail,
-        removed,
-        entered: exchange.entered,
-        left: exchange.left,
-        wall_returns,
-        output: None,
-        finished: false,
-    };
-    if hits_target {
-        st.time = target;
-        if target == t_out {
-            report.output = Some(st.next_output);
-            st.next_output += 1;
-        }
-        if target >= p.end_time {
-            report.finished = true;
-        }
-    } else {
-        st.time += dt;
-    }
-    check_finite(st)?;
-    Ok(report)
+        .collect()
 }
 
 fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
@@ -978,7 +943,7 @@ fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
 /// of particles that did not converge. Leaves neighbour lists valid for the final `h`.
 /// Runs inside [`Stage::Density`]; list checks and builds are reported to `obs` as
 /// [`Stage::Neighbours`], followed by [`Stage::Density`] again.
-fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
+fn density_solve<const D: usize>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -1007,8 +972,8 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
         return (0, 0);
     }
     let mut reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
-    let walls = wall_parts::<D, WALLS>(sc, st);
-    let open = open_parts::<D, OPEN>(sc, st);
+    let walls = wall_parts(sc, st);
+    let open = open_parts(sc, st);
     loop {
         let lists = match reused.take() {
             Some(l) => l,
@@ -1120,13 +1085,7 @@ fn density_solve<const D: usize, const WALLS: bool, const OPEN: bool>(
 
 /// After the depth is final: α (Ω), and the MUSCL gradients (with the kernel-gradient
 /// correction matrix) the next step's stabilisation uses.
-fn finish_density<
-    const D: usize,
-    S: StabilisationTerm,
-    const MUSCL: bool,
-    const WALLS: bool,
-    const OPEN: bool,
->(
+fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     sc: &mut Scratch<D>,
     p: &Params,
     st: &mut State<D>,
@@ -1134,8 +1093,8 @@ fn finish_density<
     let lists = sc.lists.as_ref().expect("density solve leaves lists");
     let f = &st.fluid;
     let rw = p.rho_w;
-    let walls = wall_parts::<D, WALLS>(sc, st);
-    let open = open_parts::<D, OPEN>(sc, st);
+    let walls = wall_parts(sc, st);
+    let open = open_parts(sc, st);
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
     let out: Vec<(f64, Grads<D>)> = (0..f.len())
         .into_par_iter()

@@ -94,7 +94,8 @@ fn parma_gate_dam_break_runs_to_end_with_a_jet_through_the_gate() {
 }
 
 #[test]
-fn cadam_bend_runs_to_end_and_reflects_at_the_bend() {
+#[ignore = "tier 2: CADAM to its end time (40 s)"]
+fn tier2_cadam_bend_runs_to_end_and_reflects_at_the_bend() {
     let mut run = build2(&scene("cadam-bend-2d"));
     let mut bend_depth = Vec::new();
     let mut removed_mass = 0.0;

@@ -265,7 +265,8 @@ fn describe_leak(r: &Run<2>, prev: &spate_sph::Fluid<2>, i: usize, dt: f64) -> S
 }
 
 #[test]
-fn okushiri_gauges_follow_the_measured_wave_without_leaks() {
+#[ignore = "tier 2: the full 22.5 s Okushiri run, 48,222 particles (10-25 min)"]
+fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
     let scene = scene("okushiri-2d");
     let t0 = Instant::now();
     let mut run = build2(&scene);

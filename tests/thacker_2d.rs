@@ -83,8 +83,42 @@ fn thacker(factor: f64) -> Result {
     }
 }
 
+/// Tier 1: the coarse (100 m) run alone, one full period: paraboloid bed, a moving shoreline
+/// and the Ω/NR path, in a few seconds.
 #[test]
-fn thacker_full_period_depth_velocity_and_shoreline() {
+fn thacker_coarse_full_period_depth_velocity_and_shoreline() {
+    let r = thacker(2.0);
+    eprintln!(
+        "Thacker 100 m: {} particles, rel L1 at one period {:.4e}, worst over the period {:.4e}, \
+         mean-velocity error ≤ {:.4} m/s, wet-centre error ≤ {:.2} m, shoreline radius error ≤ {:.1} m",
+        r.particles, r.l1_end, r.worst_l1, r.worst_speed_err, r.worst_centre_err, r.worst_shore_err
+    );
+    assert!(
+        r.l1_end < COARSE_L1_END,
+        "L1 at one period {:.4e}",
+        r.l1_end
+    );
+    assert!(r.worst_l1 < COARSE_WORST_L1, "worst L1 {:.4e}", r.worst_l1);
+    assert!(
+        r.worst_speed_err < COARSE_SPEED,
+        "mean velocity off by {}",
+        r.worst_speed_err
+    );
+    assert!(
+        r.worst_centre_err < COARSE_CENTRE,
+        "wet-disc centre off by {} m",
+        r.worst_centre_err
+    );
+    assert!(
+        r.worst_shore_err < 100.0,
+        "shoreline radius off by {} m (spacing 100 m)",
+        r.worst_shore_err
+    );
+}
+
+#[test]
+#[ignore = "tier 2: Thacker at 100 m and 50 m, one period each"]
+fn tier2_thacker_full_period_depth_velocity_and_shoreline() {
     let coarse = thacker(2.0);
     let base = thacker(1.0);
     for (name, r) in [("100 m", &coarse), ("50 m", &base)] {
@@ -123,3 +157,11 @@ fn thacker_full_period_depth_velocity_and_shoreline() {
         base.l1_end
     );
 }
+
+// Bounds of the coarse tier-1 run, about 1.25× what it measures (2026-12-17: rel L1 3.18e-3 at
+// one period, worst 3.46e-3, mean velocity within 1.0 mm/s, centre within 0.10 m, shoreline
+// within 62.9 m).
+const COARSE_L1_END: f64 = 4.0e-3;
+const COARSE_WORST_L1: f64 = 4.3e-3;
+const COARSE_SPEED: f64 = 0.003;
+const COARSE_CENTRE: f64 = 0.5;

@@ -129,7 +129,8 @@ fn a_thin_supercritical_sheet_slamming_into_a_corner_stays_inside() {
 }
 
 #[test]
-fn sloshing_tank_leaks_no_particle_in_sixty_seconds() {
+#[ignore = "tier 2: 60 s of sloshing"]
+fn tier2_sloshing_tank_leaks_no_particle_in_sixty_seconds() {
     let mut run = build2(&scene("sloshing-tank-2d"));
     let n0 = run.state.fluid.len();
     let m0 = run.state.total_mass();

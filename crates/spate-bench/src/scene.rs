@@ -6,9 +6,9 @@
 //! steps, the particle-steps (Σ over steps of the particles at the start of the step), wall
 //! and process CPU seconds (`getrusage`, all threads), particle-steps per wall second and
 //! per CPU second, the wall time per stage and a hash of the final state (equal across
-//! thread counts and builds when the results are the same bits). The Fortran reference of
-//! issue 5 (Parma dam break without splitting: 67 CPU-s to 5 s, 8.8×10⁴ particle-steps per
-//! CPU-second) is printed next to them.
+//! thread counts and builds when the results are the same bits). A scene with a recorded
+//! figure of the original SWE-SPHysics Fortran ([`FORTRAN_REFERENCES`]) is compared with its
+//! own figure; any other scene gets no "× Fortran" ratio.
 
 use crate::cpu::{Elapsed, Stopwatch};
 use crate::report::{sci, write_csv, write_text, Table};
@@ -29,9 +29,57 @@ pub struct Options {
     pub out: PathBuf,
 }
 
-/// The Fortran reference figures of issue 5 (Parma, no splitting, to 5 s).
-const FORTRAN_CPU_S: f64 = 67.0;
-const FORTRAN_RATE: f64 = 8.8e4;
+/// One recorded run of the original SWE-SPHysics Fortran on a seed case.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FortranReference {
+    /// The Spate scene (its `name`) that sets up the same case.
+    pub scene: &'static str,
+    /// What was run, for the report.
+    pub case: &'static str,
+    /// Simulated end time, s.
+    pub t_end: f64,
+    /// Process CPU seconds on one core.
+    pub cpu_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Particle-steps per CPU-second.
+    pub rate: f64,
+}
+
+/// The Fortran's figures per seed case (gfortran -O3, single precision, one core of this
+/// machine kind, seed case files unchanged; measured for issues 13 and 10). Each scene is
+/// compared with its own case, never with another's.
+pub const FORTRAN_REFERENCES: [FortranReference; 3] = [
+    FortranReference {
+        scene: "thacker-2d",
+        case: "Thacker basin, one period, 11,449 particles",
+        t_end: 1350.1,
+        cpu_s: 191.0,
+        steps: 3589,
+        rate: 2.15e5,
+    },
+    FortranReference {
+        scene: "parma-dam-break-2d",
+        case: "Parma dam break without splitting, 4,374 particles",
+        t_end: 5.01,
+        cpu_s: 157.0,
+        steps: 1344,
+        rate: 3.74e4,
+    },
+    FortranReference {
+        scene: "parma-dam-break-2d-split",
+        case: "Parma dam break with splitting, 4,374 → 18,786 particles",
+        t_end: 5.01,
+        cpu_s: 935.0,
+        steps: 1836,
+        rate: f64::NAN,
+    },
+];
+
+/// The recorded Fortran figure for a scene, if there is one.
+pub fn fortran_reference(scene: &str) -> Option<&'static FortranReference> {
+    FORTRAN_REFERENCES.iter().find(|r| r.scene == scene)
+}
 
 /// What one run measured.
 struct Outcome {
@@ -145,6 +193,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         }
     })?;
 
+    let reference = fortran_reference(&scene.name);
     let rate = o.particle_steps as f64 / o.time.wall;
     let rate_cpu = o.particle_steps as f64 / o.time.cpu;
     let mut summary = Table::new(&[
@@ -176,7 +225,10 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         sci(rate),
         sci(rate_cpu),
         format!("{:.2}", o.time.cpu / o.time.wall),
-        format!("{:.2}", rate_cpu / FORTRAN_RATE),
+        match reference {
+            Some(r) if r.rate.is_finite() => format!("{:.2}", rate_cpu / r.rate),
+            _ => "—".into(),
+        },
         o.nr_not_converged.to_string(),
         o.removed.to_string(),
         format!("{:016x}", o.hash),
@@ -201,13 +253,33 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         format!("{:.3}", o.stages.total_cpu()),
         format!("{:.2}", o.stages.total_cpu() / total),
     ]);
-    let notes = format!(
-        "Only the stepping loop is timed; no output is written. Reference (issue 5): the SWE-SPHysics \
-         Fortran runs the Parma dam break without splitting to 5 s in {FORTRAN_CPU_S} CPU-seconds, \
-         {} particle-steps per CPU-second (one core, walls and NR every step); aim 2× per core ({}).\n",
-        sci(FORTRAN_RATE),
-        sci(2.0 * FORTRAN_RATE)
-    );
+    let notes = match reference {
+        Some(r) => format!(
+            "Only the stepping loop is timed; no output is written. Reference: the SWE-SPHysics \
+             Fortran runs this case ({}) to {} s in {} CPU-seconds and {} steps on one core{}; \
+             this run: {:.1} CPU-seconds{} and {} steps ({:.2}× sooner per CPU-second of the \
+             whole run, only comparable at the same end time and thread count 1).\n",
+            r.case,
+            r.t_end,
+            r.cpu_s,
+            r.steps,
+            if r.rate.is_finite() {
+                format!(", {} particle-steps per CPU-second", sci(r.rate))
+            } else {
+                String::new()
+            },
+            o.time.cpu,
+            if threads == 1 { "" } else { " (all threads)" },
+            o.steps,
+            r.cpu_s / o.time.cpu,
+        ),
+        None => format!(
+            "Only the stepping loop is timed; no output is written. No Fortran figure is recorded \
+             for the scene {:?} (recorded: {}), so no ratio is given.\n",
+            scene.name,
+            FORTRAN_REFERENCES.map(|r| r.scene).join(", ")
+        ),
+    };
     println!();
     print!("{}", summary.to_text());
     println!();
@@ -279,6 +351,21 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_scene_is_compared_with_its_own_fortran_case_only() {
+        let jobs = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"));
+        for (file, cpu) in [
+            ("thacker-2d.json", 191.0),
+            ("parma-dam-break-2d.json", 157.0),
+        ] {
+            let scene = Scene::from_path(&jobs.join(file)).expect("shipped scene loads");
+            let r = fortran_reference(&scene.name).expect("a recorded Fortran figure");
+            assert_eq!(r.cpu_s, cpu, "{file} compared with the wrong case: {r:?}");
+        }
+        assert!(fortran_reference("radial-dam-break-2d").is_none());
+        assert!(fortran_reference("okushiri-2d").is_none());
+    }
 
     #[test]
     fn a_bad_end_time_and_a_missing_scene_are_errors_not_panics() {

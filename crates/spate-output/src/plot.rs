@@ -2,9 +2,9 @@
 //! 2-D depth maps (coloured particles or a gridded field, with a colour bar), gauge time
 //! series (with optional measured data) and a log-log speed-versus-error chart.
 //!
-//! Drawing uses `plotters` with its bitmap backend; text is rendered with a system sans-serif
-//! TrueType font found through fontconfig (Debian: `fonts-dejavu-core`, plus
-//! `libfontconfig1-dev` to build). Each PNG is drawn to a temporary file and renamed into
+//! Drawing uses `plotters` with its bitmap backend; text is rendered by `ab_glyph` (pure Rust)
+//! with DejaVu Sans embedded in the binary (the `dejavu` crate), so neither building nor
+//! drawing needs freetype, fontconfig or a system font. Each PNG is drawn to a temporary file and renamed into
 //! place, so a half-drawn image never replaces a good one. Non-finite values are skipped.
 
 use crate::atomic::sync_dir;
@@ -130,6 +130,16 @@ pub struct SpeedErrorOptions {
 }
 
 const FONT: &str = "sans-serif";
+
+/// Registers the embedded DejaVu Sans as [`FONT`] once per process (plotters' ab_glyph text
+/// path draws only registered fonts).
+fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // the embedded font is a valid TrueType file: registration cannot fail on it
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
+    });
+}
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -176,6 +186,7 @@ where
             std::fs::create_dir_all(dir).map_err(io_err("cannot create directory", dir))?;
         }
     }
+    register_fonts();
     let tmp = tmp_png(path);
     let drawn = (|| {
         let root = BitMapBackend::new(&tmp, (size.width, size.height)).into_drawing_area();

@@ -23,6 +23,14 @@ pub mod stage;
 pub mod state;
 pub mod walls;
 
+/// Smallest number of particles (or cells) a parallel loop hands to one task. A loop over
+/// fewer than twice this runs on the calling thread with no task, wake-up or futex, so a
+/// small (e.g. 1-D) scene pays nothing for threads it cannot use; larger loops split into
+/// pieces of at least this size, each a few hundred microseconds of work in 2-D. Splitting
+/// never changes a result: every per-particle value is computed alone and the only
+/// reductions across particles are min/max with index tie-breaks and integer counts.
+pub const PAR_GRAIN: usize = 256;
+
 pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{Params, Stabilisation};

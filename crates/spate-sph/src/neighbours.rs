@@ -11,6 +11,7 @@
 //! independence rest on.
 
 use crate::state::Vector;
+use crate::PAR_GRAIN;
 use rayon::prelude::*;
 
 /// How many particles at most are treated as "large-h" instead of sizing the cells.
@@ -35,6 +36,7 @@ impl<const D: usize> CellGrid<D> {
         // bounding box: a min/max reduction, exact in any order
         let (mut lo, mut hi) = x
             .par_iter()
+            .with_min_len(PAR_GRAIN)
             .fold(
                 || {
                     (
@@ -79,6 +81,7 @@ impl<const D: usize> CellGrid<D> {
         let ncell: usize = dims.iter().product();
         let cell_of: Vec<u32> = x
             .par_iter()
+            .with_min_len(PAR_GRAIN)
             .map(|p| Self::linear(&dims, &Self::coords(&lo, cell, &dims, p)) as u32)
             .collect();
         let mut start = vec![0u32; ncell + 1];
@@ -214,10 +217,23 @@ impl<const D: usize> Levels<D> {
                 ((s / c0).log2().ceil().max(1.0) as usize).min(MAX_LEVEL)
             }
         };
-        let level: Vec<u8> = reach.par_iter().map(|&r| level_of(r) as u8).collect();
-        let top = level.par_iter().copied().max().unwrap_or(0) as usize;
+        let level: Vec<u8> = reach
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .map(|&r| level_of(r) as u8)
+            .collect();
+        let top = level
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .copied()
+            .max()
+            .unwrap_or(0) as usize;
         if top == 0 {
-            let cell = reach.par_iter().map(|r| 2.0 * r).reduce(|| 0.0, f64::max);
+            let cell = reach
+                .par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|r| 2.0 * r)
+                .reduce(|| 0.0, f64::max);
             return Levels {
                 grids: vec![Level {
                     grid: CellGrid::build(x, cell),
@@ -232,6 +248,7 @@ impl<const D: usize> Levels<D> {
         for k in 0..=top {
             let members: Vec<u32> = (0..n as u32)
                 .into_par_iter()
+                .with_min_len(PAR_GRAIN)
                 .filter(|&j| level[j as usize] as usize == k)
                 .collect();
             if members.is_empty() {
@@ -243,9 +260,14 @@ impl<const D: usize> Levels<D> {
             }
             let cell = members
                 .par_iter()
+                .with_min_len(PAR_GRAIN)
                 .map(|&j| 2.0 * reach[j as usize])
                 .reduce(|| 0.0, f64::max);
-            let pos: Vec<Vector<D>> = members.par_iter().map(|&j| x[j as usize]).collect();
+            let pos: Vec<Vector<D>> = members
+                .par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|&j| x[j as usize])
+                .collect();
             grids.push(Level {
                 grid: CellGrid::build(&pos, cell),
                 cell,
@@ -307,6 +329,7 @@ impl NeighbourLists {
         const CHUNK: usize = 512;
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
+            .with_min_len(PAR_GRAIN)
             .map(|c| {
                 let mut counts = Vec::with_capacity(CHUNK);
                 let mut buf: Vec<u32> = Vec::with_capacity(CHUNK * 40);
@@ -359,11 +382,13 @@ impl NeighbourLists {
         }
         parts
             .into_par_iter()
+            .with_min_len(PAR_GRAIN)
             .for_each(|(dst, src)| dst.copy_from_slice(src));
         let mut anchor = vec![0.0; D * n];
         anchor
             .par_chunks_mut(D)
-            .zip(x.par_iter())
+            .with_min_len(PAR_GRAIN)
+            .zip(x.par_iter().with_min_len(PAR_GRAIN))
             .for_each(|(a, p)| a.copy_from_slice(p.as_slice()));
         NeighbourLists {
             offsets,
@@ -402,6 +427,7 @@ impl NeighbourLists {
         }
         let dmax = x
             .par_iter()
+            .with_min_len(PAR_GRAIN)
             .enumerate()
             .map(|(i, p)| {
                 let mut d2 = 0.0;
@@ -413,7 +439,10 @@ impl NeighbourLists {
             })
             .reduce(|| 0.0, f64::max)
             .sqrt();
-        h.par_iter().zip(&self.reach).all(|(a, b)| a + dmax <= *b)
+        h.par_iter()
+            .with_min_len(PAR_GRAIN)
+            .zip(&self.reach)
+            .all(|(a, b)| a + dmax <= *b)
     }
 
     /// Total number of stored pairs (diagnostics).

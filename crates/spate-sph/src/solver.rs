@@ -11,6 +11,7 @@ use crate::params::{Params, Stabilisation};
 use crate::stage::{NoObserver, Stage, StageObserver};
 use crate::state::{Matrix, RemovalCause, State, Vector};
 use crate::walls::keep_in_front;
+use crate::PAR_GRAIN;
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -354,6 +355,7 @@ fn courant_dt<const D: usize>(p: &Params, st: &State<D>, bed_h_min: f64) -> (f64
     let f = &st.fluid;
     let (lim, idx) = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| {
             let c = (p.g * f.rho[i] / p.rho_w).sqrt();
             let h = if bed_h_min > 0.0 {
@@ -405,6 +407,7 @@ fn init_impl<const D: usize>(
     let open = open_parts(sc, st);
     let sums: Vec<f64> = (0..n)
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| {
             let h = f.h0[i];
             let mut s = f.mass[i] * w0::<D>(h);
@@ -481,6 +484,7 @@ fn step_impl<const D: usize>(
         let f = &st.fluid;
         let (wdt, wi) = (0..f.len())
             .into_par_iter()
+            .with_min_len(PAR_GRAIN)
             .map(|i| {
                 let mut lim = f64::INFINITY;
                 wl.for_each_ghost(
@@ -563,7 +567,13 @@ fn step_impl<const D: usize>(
         .as_ref()
         .is_some_and(|l| l.valid_for(&st.fluid.x, &st.fluid.h))
     {
-        let reach: Vec<f64> = st.fluid.h.par_iter().map(|h| h * REACH_MARGIN).collect();
+        let reach: Vec<f64> = st
+            .fluid
+            .h
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .map(|h| h * REACH_MARGIN)
+            .collect();
         sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
     }
     obs.enter(Stage::Momentum);
@@ -581,12 +591,13 @@ fn step_impl<const D: usize>(
         // per particle and independent: parallel, same bits for any thread count
         let fl = &mut st.fluid;
         (
-            fl.v_half.par_iter_mut(),
-            fl.v.par_iter_mut(),
-            fl.x.par_iter_mut(),
+            fl.v_half.par_iter_mut().with_min_len(PAR_GRAIN),
+            fl.v.par_iter_mut().with_min_len(PAR_GRAIN),
+            fl.x.par_iter_mut().with_min_len(PAR_GRAIN),
         )
             .into_par_iter()
-            .zip(rates.par_iter())
+            .with_min_len(PAR_GRAIN)
+            .zip(rates.par_iter().with_min_len(PAR_GRAIN))
             .map(|((v_half, v, x), (a, _, k))| {
                 if fric {
                     // semi-implicit Manning: stable for any k·Δt (the reference is explicit)
@@ -608,7 +619,8 @@ fn step_impl<const D: usize>(
     // ---- 4. removals: domain box, h cap (on the predicted h), bed support ------------
     let mut rho_pred: Vec<f64> = rates
         .par_iter()
-        .zip(st.fluid.rho.par_iter())
+        .with_min_len(PAR_GRAIN)
+        .zip(st.fluid.rho.par_iter().with_min_len(PAR_GRAIN))
         .map(|(r, rho)| rho * (dt * r.1).exp())
         .collect();
     drop(rates);
@@ -637,6 +649,7 @@ fn step_impl<const D: usize>(
     // the tests run in parallel; the ledger is then written in index order, as before
     let gone: Vec<(usize, RemovalCause)> = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .filter_map(|i| {
             let x = &f.x[i];
             let outside = (0..D).any(|d| x[d] < p.domain_min[d] || x[d] > p.domain_max[d]);
@@ -754,6 +767,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     // per-particle constants, so the pair loop pays no sqrt, division or power per pair
     let aux: Vec<Aux<D>> = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| {
             let d = f.rho[i] / rw;
             let c = (g * d).sqrt();
@@ -769,6 +783,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     let (bed, fric) = (model.bed, model.friction);
     (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| {
             let xi = f.x[i];
             let vi = f.v[i];
@@ -954,6 +969,7 @@ fn density_solve<const D: usize>(
     let f = &st.fluid;
     let h_start: Vec<f64> = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho_start[i]))
         .collect();
     // Lists from the previous step are reused while still valid (Verlet-style); results do
@@ -962,7 +978,11 @@ fn density_solve<const D: usize>(
     let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
     if !nr {
         let lists = reused.unwrap_or_else(|| {
-            let reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
+            let reach: Vec<f64> = h_start
+                .par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|h| h * REACH_MARGIN)
+                .collect();
             NeighbourLists::build(&f.x, &reach)
         });
         obs.enter(Stage::Density);
@@ -971,7 +991,11 @@ fn density_solve<const D: usize>(
         st.fluid.h = h_start;
         return (0, 0);
     }
-    let mut reach: Vec<f64> = h_start.par_iter().map(|h| h * REACH_MARGIN).collect();
+    let mut reach: Vec<f64> = h_start
+        .par_iter()
+        .with_min_len(PAR_GRAIN)
+        .map(|h| h * REACH_MARGIN)
+        .collect();
     let walls = wall_parts(sc, st);
     let open = open_parts(sc, st);
     loop {
@@ -986,6 +1010,7 @@ fn density_solve<const D: usize>(
         let dim = D as f64;
         let results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
             .into_par_iter()
+            .with_min_len(PAR_GRAIN)
             .map(|i| {
                 let xi = f.x[i];
                 let (m, h0, rho0) = (f.mass[i], f.h0[i], f.rho0[i]);
@@ -1058,15 +1083,20 @@ fn density_solve<const D: usize>(
             })
             .collect();
         // the lists must have covered every iterate's support, not only the final one
-        let peaks: Vec<f64> = results.par_iter().map(|r| r.4).collect();
+        let peaks: Vec<f64> = results
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .map(|r| r.4)
+            .collect();
         if lists.valid_for(&f.x, &peaks) {
             // write back in parallel; the reductions are a max and an integer count (exact)
             let fl = &mut st.fluid;
             let (nmax, fails) = fl
                 .rho
                 .par_iter_mut()
-                .zip(fl.h.par_iter_mut())
-                .zip(results.par_iter())
+                .with_min_len(PAR_GRAIN)
+                .zip(fl.h.par_iter_mut().with_min_len(PAR_GRAIN))
+                .zip(results.par_iter().with_min_len(PAR_GRAIN))
                 .map(|((rho, h), r)| {
                     *rho = r.0;
                     *h = r.1;
@@ -1077,9 +1107,13 @@ fn density_solve<const D: usize>(
             return (nmax, fails);
         }
         // some h grew past the lists' reach: widen and redo from the same start (deterministic)
-        reach.par_iter_mut().zip(&peaks).for_each(|(r, h)| {
-            *r = r.max(h * REACH_MARGIN);
-        });
+        reach
+            .par_iter_mut()
+            .with_min_len(PAR_GRAIN)
+            .zip(&peaks)
+            .for_each(|(r, h)| {
+                *r = r.max(h * REACH_MARGIN);
+            });
     }
 }
 
@@ -1098,6 +1132,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
     let out: Vec<(f64, Grads<D>)> = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|i| {
             let xi = f.x[i];
             let h = f.h[i];
@@ -1176,20 +1211,26 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
         fl.grad_v.resize(n, Matrix::<D>::zeros());
         fl.grad_d
             .resize(if S::RIEMANN { n } else { 0 }, Vector::<D>::zeros());
-        let dst = (fl.alpha.par_iter_mut(), fl.grad_v.par_iter_mut());
+        let dst = (
+            fl.alpha.par_iter_mut().with_min_len(PAR_GRAIN),
+            fl.grad_v.par_iter_mut().with_min_len(PAR_GRAIN),
+        );
         dst.into_par_iter()
-            .zip(out.par_iter())
+            .with_min_len(PAR_GRAIN)
+            .zip(out.par_iter().with_min_len(PAR_GRAIN))
             .for_each(|((a, v), (oa, (ov, _)))| (*a, *v) = (*oa, *ov));
         if S::RIEMANN {
             fl.grad_d
                 .par_iter_mut()
-                .zip(out.par_iter())
+                .with_min_len(PAR_GRAIN)
+                .zip(out.par_iter().with_min_len(PAR_GRAIN))
                 .for_each(|(d, (_, (_, od)))| *d = *od);
         }
     } else {
         fl.alpha
             .par_iter_mut()
-            .zip(out.par_iter())
+            .with_min_len(PAR_GRAIN)
+            .zip(out.par_iter().with_min_len(PAR_GRAIN))
             .for_each(|(a, (oa, _))| *a = *oa);
     }
 }
@@ -1232,6 +1273,7 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
     type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
     let res: Vec<Option<(f64, f64, Vector<D>, Matrix<D>)>> = (0..f.len())
         .into_par_iter()
+        .with_min_len(PAR_GRAIN)
         .map_init(Vec::<Hit<D>>::new, |hits, i| {
             hits.clear();
             let xi = f.x[i];
@@ -1300,12 +1342,15 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
 
 fn check_finite<const D: usize>(st: &State<D>) -> Result<(), NumericalError> {
     let f = &st.fluid;
-    let bad = (0..f.len()).into_par_iter().find_first(|&i| {
-        !(f.rho[i].is_finite()
-            && f.h[i].is_finite()
-            && f.x[i].iter().all(|c| c.is_finite())
-            && f.v[i].iter().all(|c| c.is_finite()))
-    });
+    let bad = (0..f.len())
+        .into_par_iter()
+        .with_min_len(PAR_GRAIN)
+        .find_first(|&i| {
+            !(f.rho[i].is_finite()
+                && f.h[i].is_finite()
+                && f.x[i].iter().all(|c| c.is_finite())
+                && f.v[i].iter().all(|c| c.is_finite()))
+        });
     if let Some(i) = bad {
         let field = if !f.rho[i].is_finite() {
             "depth"
@@ -1337,6 +1382,7 @@ pub fn bed_elevation_at<const D: usize>(
     let grid = CellGrid::build(&bottom.x, 2.0 * hmax);
     points
         .par_iter()
+        .with_min_len(PAR_GRAIN)
         .map(|xi| {
             let (mut s0, mut sb) = (0.0, 0.0);
             grid.for_each_candidate(xi, 2.0 * hmax, |k| {

@@ -10,6 +10,7 @@ mod bedfile;
 mod build;
 mod error;
 mod format;
+pub mod import;
 mod seriesfile;
 mod table;
 mod validate;

@@ -49,6 +49,8 @@ pub enum Command {
     Watch(cmd::watch::WatchArgs),
     /// The local runner: run queued local jobs as spate-worker processes.
     Serve(cmd::serve::ServeArgs),
+    /// Convert another program's input into a scene (`spate import swe-sphysics CASE.txt`).
+    Import(cmd::import::ImportArgs),
 }
 
 fn main() -> ExitCode {
@@ -79,6 +81,7 @@ fn main() -> ExitCode {
         Command::Logs(a) => cmd::logs::run(&store, a),
         Command::Watch(a) => cmd::watch::run(&store, a),
         Command::Serve(a) => cmd::serve::run(&store, a),
+        Command::Import(a) => cmd::import::run(a),
     };
     match res {
         Ok(code) => code,

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod cancel;
+pub mod import;
 pub mod list;
 pub mod logs;
 pub mod resume;

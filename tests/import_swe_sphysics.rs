@@ -216,3 +216,225 @@ fn parma_matches_except_the_order_of_two_walls() {
     eprintln!("parma, case wall order vs hand-written, 5 steps: largest position difference {dx:.3e} m");
     assert!(dx < 1e-12, "{dx}");
 }
+
+#[test]
+fn thacker_state_matches_the_hand_written_scene_to_the_bit() {
+    let imp = import("Case1_thacker.txt");
+    let hand = support::scene("thacker-2d");
+    assert_eq!(imp.scene.numerics, hand.numerics);
+    assert_eq!(imp.scene.domain, hand.domain);
+    assert_eq!(imp.scene.bed, hand.bed);
+    assert_eq!(imp.scene.fluid, hand.fluid);
+    assert_eq!(imp.scene.friction, None, "Manning 0: no friction term");
+    // the case's 67.5 s / 1350.1 s against the hand-written T/20 and T (1345.71 s)
+    assert_eq!((imp.scene.time.output_interval, imp.scene.time.end), (67.5, 1350.1));
+    let a = d2(build_imported("thacker", &imp));
+    let b = support::build2(&hand);
+    eprintln!(
+        "thacker: {} fluid and {} bottom particles in both",
+        a.state.fluid.len(),
+        a.state.bottom.as_ref().map_or(0, |b| b.x.len())
+    );
+    assert_eq!(differing_fields(&a.state, &b.state), Vec::<String>::new());
+}
+
+#[test]
+#[ignore = "tier 2: 20 steps of the imported and the hand-written Thacker basin (11k particles)"]
+fn thacker_runs_the_same_as_the_hand_written_scene() {
+    let imp = import("Case1_thacker.txt");
+    let mut a = d2(build_imported("thacker-run", &imp));
+    let mut b = support::build2(&support::scene("thacker-2d"));
+    step_both(&mut a, &mut b, 20);
+    assert_eq!(differing_fields(&a.state, &b.state), Vec::<String>::new());
+}
+
+/// The Okushiri case on the benchmark's 5.488 m grid (the guide prints 5.448).
+fn okushiri_5488() -> (Imported, Scene) {
+    (import("Case2_okushiri_5488.txt"), support::scene("okushiri-2d"))
+}
+
+#[test]
+fn okushiri_on_the_benchmark_grid_matches_the_hand_written_scene() {
+    let (imp, hand) = okushiri_5488();
+    assert_eq!(imp.scene.numerics, hand.numerics);
+    assert_eq!(imp.scene.fluid, hand.fluid);
+    assert_eq!(imp.scene.walls, hand.walls);
+    assert_eq!(imp.scene.friction, hand.friction);
+    // the case ends at 22.51 s, its series at 22.5 s: the import holds the last value
+    assert_eq!(imp.scene.time.end, 22.51);
+    assert!(imp.warnings.iter().any(|w| w.contains("ends at 22.5 s")), "{:?}", imp.warnings);
+    let a = d2(build_imported("okushiri", &imp));
+    let b = support::build2(&hand);
+    eprintln!(
+        "okushiri 5.488: {} fluid, {} bottom, {} wall particles in both",
+        a.state.fluid.len(),
+        a.state.bottom.as_ref().map_or(0, |b| b.x.len()),
+        a.state.walls.as_ref().map_or(0, |w| w.x.len())
+    );
+    assert_eq!(differing_fields(&a.state, &b.state), vec!["open".to_string()]);
+    let (oa, ob) = (a.state.open.as_ref().unwrap(), b.state.open.as_ref().unwrap());
+    assert_eq!(differing_fields(&oa.buffer, &ob.buffer), Vec::<String>::new(), "same buffer particles");
+    let (sa, sb) = (&oa.boundaries[0].series, &ob.boundaries[0].series);
+    assert_eq!(sa.len(), sb.len() + 1);
+    assert_eq!(sa[..sb.len()], sb[..], "the same series, bit for bit, plus the held row");
+    assert_eq!(sa[sb.len()], [22.51, sb[sb.len() - 1][1], sb[sb.len() - 1][2]]);
+}
+
+#[test]
+fn okushiri_as_printed_differs_only_by_its_width() {
+    let imp = import("Case2_okushiri.txt");
+    let (imp5488, _) = okushiri_5488();
+    let a = d2(build_imported("okushiri-5448", &imp));
+    let b = d2(build_imported("okushiri-5488", &imp5488));
+    eprintln!(
+        "okushiri 5.448 (as printed): {} fluid, {} wall particles; 5.488: {} fluid, {} wall",
+        a.state.fluid.len(),
+        a.state.walls.as_ref().unwrap().x.len(),
+        b.state.fluid.len(),
+        b.state.walls.as_ref().unwrap().x.len()
+    );
+    assert!(a.state.fluid.len() < b.state.fluid.len());
+    assert_eq!(imp.scene.domain.max[0], 5.448);
+}
+
+#[test]
+fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
+    let imp = import("Case4_cadam.txt");
+    let hand = support::scene("cadam-bend-2d");
+    assert_eq!(imp.scene.numerics, hand.numerics);
+    assert_eq!(imp.scene.time, hand.time);
+    assert_eq!(imp.scene.fluid, hand.fluid);
+    assert_eq!(imp.scene.friction, hand.friction);
+    // walls: the same nine segments; three are listed the other way round, and the 45°
+    // normals are the case's ±0.707107 (hand-written: ±1/√2)
+    let seg = |w: &spate_scene::Wall| match w {
+        spate_scene::Wall::Segment { start, end, normal, .. } => (*start, *end, *normal),
+        _ => panic!("segment"),
+    };
+    for h in &hand.walls {
+        let (hs, he, hn) = seg(h);
+        let found = imp.scene.walls.iter().map(seg).any(|(s, e, n)| {
+            ((s == hs && e == he) || (s == he && e == hs))
+                && (n[0] - hn[0]).abs() < 1e-6
+                && (n[1] - hn[1]).abs() < 1e-6
+        });
+        assert!(found, "hand-written wall {hs:?}-{he:?} not in the import");
+    }
+    let a = d2(build_imported("cadam", &imp));
+    let b = support::build2(&hand);
+    let (ba, bb) = (a.state.bottom.as_ref().unwrap(), b.state.bottom.as_ref().unwrap());
+    assert_eq!(ba.x.len(), bb.x.len());
+    let bed_dx = ba.x.iter().zip(&bb.x).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    assert_eq!(a.state.fluid.len(), b.state.fluid.len());
+    let mass = a
+        .state
+        .fluid
+        .mass
+        .iter()
+        .zip(&b.state.fluid.mass)
+        .map(|(p, q)| ((p - q) / q).abs())
+        .fold(0.0, f64::max);
+    let (wa, wb) = (a.state.walls.as_ref().unwrap(), b.state.walls.as_ref().unwrap());
+    eprintln!(
+        "cadam: {} fluid, {} bottom, {} / {} wall particles (import / hand-written); largest bottom \
+         position difference {bed_dx:.2e} m, fluid mass {mass:.2e} relative",
+        a.state.fluid.len(),
+        ba.x.len(),
+        wa.x.len(),
+        wb.x.len()
+    );
+    // block 2 ends at 2.39 + 2.0 = 4.390000000000001 (case: origin + length) against 4.39
+    assert!(bed_dx < 1e-14 && mass < 1e-14, "{bed_dx} {mass}");
+    assert_eq!(wa.x.len(), wb.x.len());
+    let mut pa: Vec<[f64; 2]> = wa.x.iter().map(|x| [x[0], x[1]]).collect();
+    let mut pb: Vec<[f64; 2]> = wb.x.iter().map(|x| [x[0], x[1]]).collect();
+    let by = |p: &[f64; 2], q: &[f64; 2]| {
+        (p[0] * 1e6).round().partial_cmp(&(q[0] * 1e6).round()).unwrap().then(
+            (p[1] * 1e6).round().partial_cmp(&(q[1] * 1e6).round()).unwrap(),
+        )
+    };
+    pa.sort_by(by);
+    pb.sort_by(by);
+    let wall_dx = pa
+        .iter()
+        .zip(&pb)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .fold(0.0, f64::max);
+    eprintln!("cadam: largest wall particle position difference {wall_dx:.2e} m");
+    assert!(wall_dx < 1e-12, "{wall_dx}");
+}
+
+/// Every case cut after each of its lines is a "file ends" error naming that line, except
+/// when only the (optional) precision line is missing.
+#[test]
+fn every_case_cut_short_is_a_clear_error() {
+    let small_bed = |name: &str| -> std::io::Result<String> {
+        if name == "tsunami_bed" {
+            Ok("1\n1 1 0 0.025 3 30\n".into())
+        } else {
+            named(name)
+        }
+    };
+    for file in [
+        "Case1_wet_dam_break_1d.txt",
+        "Case2_dry_dam_break_1d.txt",
+        "Case3_hump_1d.txt",
+        "Case1_thacker.txt",
+        "Case2_okushiri.txt",
+        "Case3_parma.txt",
+        "Case4_cadam.txt",
+    ] {
+        let path = data_dir().join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let dim = Some(import(file).dimension);
+        let value_lines: Vec<usize> = (0..lines.len()).filter(|&k| !lines[k].trim().is_empty()).collect();
+        let last_two = &value_lines[value_lines.len() - 2..];
+        for &k in &value_lines[..value_lines.len() - 1] {
+            let cut: String = lines[..=k].iter().map(|l| format!("{l}\n")).collect();
+            let r = translate(&CaseInput {
+                path: &path,
+                text: &cut,
+                side_prefix: "x",
+                dimension: dim,
+                read_named: &small_bed,
+            });
+            match r {
+                Err(ImportError::Truncated { last_line, expected, .. }) => {
+                    assert_eq!(last_line, k + 1, "{file}");
+                    assert!(!expected.is_empty());
+                }
+                Ok(_) if k == last_two[0] => {} // only the precision line is missing
+                other => panic!("{file} cut after line {}: {other:?}", k + 1),
+            }
+        }
+    }
+}
+
+#[test]
+fn garbled_listings_name_the_line_the_value_and_what_was_expected() {
+    for (file, line, value, expected) in [
+        ("garbled/Case1_thacker_as_printed.txt", 39, "2.416.667", "the water surface elevation at the South-East corner of fluid block 1 (m): expected a real number"),
+        ("garbled/Case4_cadam_as_printed.txt", 114, "+", "the x component of the inward normal of closed boundary 9: expected a real number"),
+    ] {
+        let text = std::fs::read_to_string(data_dir().join(file)).unwrap();
+        match import_text(file, &text, Some(CaseDimension::Two)) {
+            Err(ImportError::Line { line: l, value: v, expected: e, .. }) => {
+                assert_eq!((l, v.as_str()), (line, value), "{file}");
+                assert!(e.starts_with(expected), "{file}: {e}");
+            }
+            other => panic!("{file}: {other:?}"),
+        }
+    }
+    // the CADAM listing with the corrected 45° normal but the printed 957.449: the wall leaves
+    // the domain, and the message points at the case line
+    let text = std::fs::read_to_string(data_dir().join("garbled/Case4_cadam_as_printed.txt"))
+        .unwrap()
+        .replace("+ .707107", "+.707107")
+        .replace("- .707107", "-.707107");
+    let err = import_text("cadam.txt", &text, None).unwrap_err().to_string();
+    assert!(
+        err.contains("lines 56-64: walls[3] = ") && err.contains("957.449") && err.contains("must lie inside the domain box"),
+        "{err}"
+    );
+}

@@ -78,6 +78,15 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// The path of a file the case names (its folder joined with the name), for messages.
+    fn beside_case(&self, name: &str) -> std::path::PathBuf {
+        self.input
+            .path
+            .parent()
+            .unwrap_or_else(|| std::path::Path::new(""))
+            .join(name)
+    }
+
     /// Read a file the case names (relative to the case's folder).
     fn named(&self, v: &Value, what: &str) -> Result<String, ImportError> {
         (self.input.read_named)(&v.text).map_err(|source| ImportError::Named {
@@ -260,32 +269,37 @@ impl<'a> Ctx<'a> {
         Ok(())
     }
 
-    /// Trace validation problems back to their case lines.
+    /// Trace validation problems back to their case lines: the line of the field itself, or
+    /// the lines of everything under it (a wall, a block), or of the nearest field above it.
     fn invalid(&self, problems: Vec<crate::Problem>) -> ImportError {
         let lines = problems
             .iter()
             .map(|p| {
-                let o = self
+                let exact: Vec<&Origin> = self.origins.iter().filter(|o| o.field == p.field).collect();
+                let under: Vec<&Origin> = self
                     .origins
                     .iter()
-                    .find(|o| o.field == p.field)
-                    .or_else(|| {
-                        self.origins
-                            .iter()
-                            .find(|o| o.field.starts_with(&format!("{}.", p.field)))
-                    })
-                    .or_else(|| {
-                        self.origins
-                            .iter()
-                            .filter(|o| p.field.starts_with(&format!("{}.", o.field)))
-                            .max_by_key(|o| o.field.len())
-                    });
-                match o {
-                    Some(o) => format!(
-                        "  line {} ({}): `{}` gives {} = {}: {}",
-                        o.line, o.what, o.value, p.field, p.value, p.expected
-                    ),
-                    None => format!("  {} = {}: {}", p.field, p.value, p.expected),
+                    .filter(|o| o.field.starts_with(&format!("{}.", p.field)))
+                    .collect();
+                let above = self
+                    .origins
+                    .iter()
+                    .filter(|o| p.field.starts_with(&format!("{}.", o.field)))
+                    .max_by_key(|o| o.field.len());
+                let scene = format!("{} = {}: {}", p.field, p.value, p.expected);
+                match (exact.as_slice(), under.as_slice(), above) {
+                    ([o], _, _) | ([], [o], _) => {
+                        format!("  line {} ({}): `{}` gives {scene}", o.line, o.what, o.value)
+                    }
+                    ([], [], Some(o)) => {
+                        format!("  line {} ({}): `{}` gives {scene}", o.line, o.what, o.value)
+                    }
+                    ([], [], None) => format!("  {scene}"),
+                    (many, [], _) | ([], many, _) | (many, _, _) => {
+                        let lo = many.iter().map(|o| o.line).min().unwrap_or(0);
+                        let hi = many.iter().map(|o| o.line).max().unwrap_or(0);
+                        format!("  lines {lo}-{hi}: {scene}")
+                    }
                 }
             })
             .collect();
@@ -675,8 +689,8 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
             } else {
                 let name = c.r.word(&format!("the series file of open boundary {n}"))?;
                 let text = c.named(&name, "an open-boundary series")?;
-                let path = std::path::Path::new(&name.text);
-                let s = sidefiles::series(path, &text, &name.text, end_time)?;
+                let path = c.beside_case(&name.text);
+                let s = sidefiles::series(&path, &text, &name.text, end_time)?;
                 if let Some(t) = s.extended_to {
                     c.warnings.push(format!(
                         "line {}: the series `{}` ends at {} s, before the end time {t} s; the \
@@ -802,13 +816,11 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         },
         1 => {
             let mut blocks = Vec::new();
-            let mut first_line = None;
             loop {
                 let k = blocks.len();
                 let n = k + 1;
                 let f = format!("bed.blocks[{k}]");
                 let (x0, xv) = c.r.real(&format!("the x position of bed block {n} (m)"))?;
-                first_line.get_or_insert(xv.line);
                 c.origin(format!("{f}.min"), &xv, "the bed block position");
                 let y0 = c.real_for(&format!("{f}.min"), &format!("the y position of bed block {n} (m)"))?;
                 let lx = c.positive_for(&format!("{f}.max"), &format!("the length of bed block {n} (m)"))?;
@@ -835,8 +847,12 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                     break;
                 }
             }
-            match blocks.as_slice() {
-                [b] if b.min[0] <= lo[0] && b.min[1] <= lo[1] && b.max[0] >= hi[0] && b.max[1] >= hi[1] => {
+            let covers = |b: &BedBlock| {
+                b.min[0] <= lo[0] && b.min[1] <= lo[1] && b.max[0] >= hi[0] && b.max[1] >= hi[1]
+            };
+            if blocks.len() == 1 && covers(&blocks[0]) {
+                let b = &blocks[0];
+                {
                     c.notes.push(format!(
                         "The case's one bed block covers the whole domain at one elevation and Manning \
                          coefficient, so it is imported as a flat bed (elevation {}, Manning {}; no bottom particles).",
@@ -847,7 +863,8 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                         manning: b.manning,
                     }
                 }
-                _ => Bed::Blocks { blocks },
+            } else {
+                Bed::Blocks { blocks }
             }
         }
         2 => {
@@ -882,7 +899,7 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         _ => {
             let name = c.r.word("the bed profile file name")?;
             let text = c.named(&name, "the bed profile")?;
-            let p = sidefiles::bed_profile(std::path::Path::new(&name.text), &text, &name.text)?;
+            let p = sidefiles::bed_profile(&c.beside_case(&name.text), &text, &name.text)?;
             has_friction = p.has_friction;
             let file = format!("{}.bed.txt", input.side_prefix);
             c.side_files.push(SideFile {

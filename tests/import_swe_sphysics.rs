@@ -33,7 +33,11 @@ fn named(name: &str) -> std::io::Result<String> {
     std::fs::read_to_string(data_dir().join(name))
 }
 
-fn import_text(file: &str, text: &str, dimension: Option<CaseDimension>) -> Result<Imported, ImportError> {
+fn import_text(
+    file: &str,
+    text: &str,
+    dimension: Option<CaseDimension>,
+) -> Result<Imported, ImportError> {
     let path = data_dir().join(file);
     translate(&CaseInput {
         path: &path,
@@ -91,9 +95,10 @@ fn d2(s: Simulation) -> Run<2> {
 /// Top-level state fields whose JSON (shortest round-trip floats: equal text = equal bits)
 /// differs between two states.
 fn differing_fields<T: serde::Serialize>(a: &T, b: &T) -> Vec<String> {
-    let (Value::Object(a), Value::Object(b)) =
-        (serde_json::to_value(a).unwrap(), serde_json::to_value(b).unwrap())
-    else {
+    let (Value::Object(a), Value::Object(b)) = (
+        serde_json::to_value(a).unwrap(),
+        serde_json::to_value(b).unwrap(),
+    ) else {
         panic!("states serialise as objects")
     };
     a.iter()
@@ -112,8 +117,20 @@ fn step_both<const D: usize>(a: &mut Run<D>, b: &mut Run<D>, steps: usize) {
 #[test]
 fn every_guide_case_converts() {
     for (file, dim, split_warning, fluid_regions, walls) in [
-        ("Case1_wet_dam_break_1d.txt", CaseDimension::One, false, 2, 0),
-        ("Case2_dry_dam_break_1d.txt", CaseDimension::One, false, 1, 0),
+        (
+            "Case1_wet_dam_break_1d.txt",
+            CaseDimension::One,
+            false,
+            2,
+            0,
+        ),
+        (
+            "Case2_dry_dam_break_1d.txt",
+            CaseDimension::One,
+            false,
+            1,
+            0,
+        ),
         ("Case3_hump_1d.txt", CaseDimension::One, false, 1, 0),
         ("Case1_thacker.txt", CaseDimension::Two, false, 1, 0),
         ("Case2_okushiri.txt", CaseDimension::Two, false, 1, 3),
@@ -125,10 +142,16 @@ fn every_guide_case_converts() {
         assert_eq!(imp.dimension, dim, "{file}");
         assert_eq!(imp.scene.fluid.len(), fluid_regions, "{file}");
         assert_eq!(imp.scene.walls.len(), walls, "{file}");
-        let warned = imp.warnings.iter().any(|w| w.contains("splitting is NOT applied"));
+        let warned = imp
+            .warnings
+            .iter()
+            .any(|w| w.contains("splitting is NOT applied"));
         assert_eq!(warned, split_warning, "{file}: {:?}", imp.warnings);
         if split_warning {
-            assert!(imp.scene.description.contains("Particle splitting"), "{file}");
+            assert!(
+                imp.scene.description.contains("Particle splitting"),
+                "{file}"
+            );
         }
         // the written scene reads back as the same scene
         let dir = write_out(file, &imp);
@@ -165,7 +188,11 @@ fn one_d_cases_match_the_hand_written_scenes_to_the_bit_and_run_the_same() {
         };
         assert_eq!(diff, expect, "{file}");
         step_both(&mut a, &mut b, steps);
-        assert_eq!(differing_fields(&a.state.fluid, &b.state.fluid), Vec::<String>::new(), "{file}: after {steps} steps");
+        assert_eq!(
+            differing_fields(&a.state.fluid, &b.state.fluid),
+            Vec::<String>::new(),
+            "{file}: after {steps} steps"
+        );
         assert_eq!(a.state.time.to_bits(), b.state.time.to_bits(), "{file}");
     }
 }
@@ -174,7 +201,10 @@ fn one_d_cases_match_the_hand_written_scenes_to_the_bit_and_run_the_same() {
 fn parma_matches_except_the_order_of_two_walls() {
     let imp = import("Case3_parma.txt");
     let hand = support::scene("parma-dam-break-2d");
-    assert_eq!(imp.scene.bed, hand.bed, "one block over the whole domain imports as a flat bed");
+    assert_eq!(
+        imp.scene.bed, hand.bed,
+        "one block over the whole domain imports as a flat bed"
+    );
     assert_eq!(imp.scene.fluid, hand.fluid);
     assert_eq!(imp.scene.time, hand.time);
     assert_eq!(imp.scene.numerics, hand.numerics);
@@ -186,19 +216,31 @@ fn parma_matches_except_the_order_of_two_walls() {
     assert_eq!(reordered.walls, hand.walls);
     let mut a = d2(build_imported("parma", &imp));
     let mut b = support::build2(&hand);
-    assert_eq!(differing_fields(&a.state, &b.state), vec!["walls".to_string()]);
+    assert_eq!(
+        differing_fields(&a.state, &b.state),
+        vec!["walls".to_string()]
+    );
     // the same virtual particles, in another order
     let key = |w: &spate_sph::Walls<2>| {
-        let mut v: Vec<(u64, u64)> = w.x.iter().map(|x| (x[0].to_bits(), x[1].to_bits())).collect();
+        let mut v: Vec<(u64, u64)> =
+            w.x.iter()
+                .map(|x| (x[0].to_bits(), x[1].to_bits()))
+                .collect();
         v.sort();
         v
     };
-    assert_eq!(key(a.state.walls.as_ref().unwrap()), key(b.state.walls.as_ref().unwrap()));
+    assert_eq!(
+        key(a.state.walls.as_ref().unwrap()),
+        key(b.state.walls.as_ref().unwrap())
+    );
     // with the walls in the hand-written order the runs are the same to the bit
-    let mut c = d2(build_imported("parma-reordered", &Imported {
-        scene: reordered,
-        ..imp.clone()
-    }));
+    let mut c = d2(build_imported(
+        "parma-reordered",
+        &Imported {
+            scene: reordered,
+            ..imp.clone()
+        },
+    ));
     step_both(&mut c, &mut b, 5);
     assert_eq!(differing_fields(&c.state, &b.state), Vec::<String>::new());
     // in the case's order only the summation order over wall particles differs
@@ -213,7 +255,9 @@ fn parma_matches_except_the_order_of_two_walls() {
         .zip(&b.state.fluid.x)
         .map(|(p, q)| (p - q).norm())
         .fold(0.0, f64::max);
-    eprintln!("parma, case wall order vs hand-written, 5 steps: largest position difference {dx:.3e} m");
+    eprintln!(
+        "parma, case wall order vs hand-written, 5 steps: largest position difference {dx:.3e} m"
+    );
     assert!(dx < 1e-12, "{dx}");
 }
 
@@ -227,7 +271,10 @@ fn thacker_state_matches_the_hand_written_scene_to_the_bit() {
     assert_eq!(imp.scene.fluid, hand.fluid);
     assert_eq!(imp.scene.friction, None, "Manning 0: no friction term");
     // the case's 67.5 s / 1350.1 s against the hand-written T/20 and T (1345.71 s)
-    assert_eq!((imp.scene.time.output_interval, imp.scene.time.end), (67.5, 1350.1));
+    assert_eq!(
+        (imp.scene.time.output_interval, imp.scene.time.end),
+        (67.5, 1350.1)
+    );
     let a = d2(build_imported("thacker", &imp));
     let b = support::build2(&hand);
     eprintln!(
@@ -250,7 +297,10 @@ fn thacker_runs_the_same_as_the_hand_written_scene() {
 
 /// The Okushiri case on the benchmark's 5.488 m grid (the guide prints 5.448).
 fn okushiri_5488() -> (Imported, Scene) {
-    (import("Case2_okushiri_5488.txt"), support::scene("okushiri-2d"))
+    (
+        import("Case2_okushiri_5488.txt"),
+        support::scene("okushiri-2d"),
+    )
 }
 
 #[test]
@@ -262,7 +312,11 @@ fn okushiri_on_the_benchmark_grid_matches_the_hand_written_scene() {
     assert_eq!(imp.scene.friction, hand.friction);
     // the case ends at 22.51 s, its series at 22.5 s: the import holds the last value
     assert_eq!(imp.scene.time.end, 22.51);
-    assert!(imp.warnings.iter().any(|w| w.contains("ends at 22.5 s")), "{:?}", imp.warnings);
+    assert!(
+        imp.warnings.iter().any(|w| w.contains("ends at 22.5 s")),
+        "{:?}",
+        imp.warnings
+    );
     let a = d2(build_imported("okushiri", &imp));
     let b = support::build2(&hand);
     eprintln!(
@@ -271,13 +325,30 @@ fn okushiri_on_the_benchmark_grid_matches_the_hand_written_scene() {
         a.state.bottom.as_ref().map_or(0, |b| b.x.len()),
         a.state.walls.as_ref().map_or(0, |w| w.x.len())
     );
-    assert_eq!(differing_fields(&a.state, &b.state), vec!["open".to_string()]);
-    let (oa, ob) = (a.state.open.as_ref().unwrap(), b.state.open.as_ref().unwrap());
-    assert_eq!(differing_fields(&oa.buffer, &ob.buffer), Vec::<String>::new(), "same buffer particles");
+    assert_eq!(
+        differing_fields(&a.state, &b.state),
+        vec!["open".to_string()]
+    );
+    let (oa, ob) = (
+        a.state.open.as_ref().unwrap(),
+        b.state.open.as_ref().unwrap(),
+    );
+    assert_eq!(
+        differing_fields(&oa.buffer, &ob.buffer),
+        Vec::<String>::new(),
+        "same buffer particles"
+    );
     let (sa, sb) = (&oa.boundaries[0].series, &ob.boundaries[0].series);
     assert_eq!(sa.len(), sb.len() + 1);
-    assert_eq!(sa[..sb.len()], sb[..], "the same series, bit for bit, plus the held row");
-    assert_eq!(sa[sb.len()], [22.51, sb[sb.len() - 1][1], sb[sb.len() - 1][2]]);
+    assert_eq!(
+        sa[..sb.len()],
+        sb[..],
+        "the same series, bit for bit, plus the held row"
+    );
+    assert_eq!(
+        sa[sb.len()],
+        [22.51, sb[sb.len() - 1][1], sb[sb.len() - 1][2]]
+    );
 }
 
 #[test]
@@ -308,7 +379,9 @@ fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
     // walls: the same nine segments; three are listed the other way round, and the 45°
     // normals are the case's ±0.707107 (hand-written: ±1/√2)
     let seg = |w: &spate_scene::Wall| match w {
-        spate_scene::Wall::Segment { start, end, normal, .. } => (*start, *end, *normal),
+        spate_scene::Wall::Segment {
+            start, end, normal, ..
+        } => (*start, *end, *normal),
         _ => panic!("segment"),
     };
     for h in &hand.walls {
@@ -322,9 +395,16 @@ fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
     }
     let a = d2(build_imported("cadam", &imp));
     let b = support::build2(&hand);
-    let (ba, bb) = (a.state.bottom.as_ref().unwrap(), b.state.bottom.as_ref().unwrap());
+    let (ba, bb) = (
+        a.state.bottom.as_ref().unwrap(),
+        b.state.bottom.as_ref().unwrap(),
+    );
     assert_eq!(ba.x.len(), bb.x.len());
-    let bed_dx = ba.x.iter().zip(&bb.x).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    let bed_dx =
+        ba.x.iter()
+            .zip(&bb.x)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
     assert_eq!(a.state.fluid.len(), b.state.fluid.len());
     let mass = a
         .state
@@ -334,7 +414,10 @@ fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
         .zip(&b.state.fluid.mass)
         .map(|(p, q)| ((p - q) / q).abs())
         .fold(0.0, f64::max);
-    let (wa, wb) = (a.state.walls.as_ref().unwrap(), b.state.walls.as_ref().unwrap());
+    let (wa, wb) = (
+        a.state.walls.as_ref().unwrap(),
+        b.state.walls.as_ref().unwrap(),
+    );
     eprintln!(
         "cadam: {} fluid, {} bottom, {} / {} wall particles (import / hand-written); largest bottom \
          position difference {bed_dx:.2e} m, fluid mass {mass:.2e} relative",
@@ -349,9 +432,16 @@ fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
     let mut pa: Vec<[f64; 2]> = wa.x.iter().map(|x| [x[0], x[1]]).collect();
     let mut pb: Vec<[f64; 2]> = wb.x.iter().map(|x| [x[0], x[1]]).collect();
     let by = |p: &[f64; 2], q: &[f64; 2]| {
-        (p[0] * 1e6).round().partial_cmp(&(q[0] * 1e6).round()).unwrap().then(
-            (p[1] * 1e6).round().partial_cmp(&(q[1] * 1e6).round()).unwrap(),
-        )
+        (p[0] * 1e6)
+            .round()
+            .partial_cmp(&(q[0] * 1e6).round())
+            .unwrap()
+            .then(
+                (p[1] * 1e6)
+                    .round()
+                    .partial_cmp(&(q[1] * 1e6).round())
+                    .unwrap(),
+            )
     };
     pa.sort_by(by);
     pb.sort_by(by);
@@ -388,7 +478,9 @@ fn every_case_cut_short_is_a_clear_error() {
         let text = std::fs::read_to_string(&path).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         let dim = Some(import(file).dimension);
-        let value_lines: Vec<usize> = (0..lines.len()).filter(|&k| !lines[k].trim().is_empty()).collect();
+        let value_lines: Vec<usize> = (0..lines.len())
+            .filter(|&k| !lines[k].trim().is_empty())
+            .collect();
         let last_two = &value_lines[value_lines.len() - 2..];
         for &k in &value_lines[..value_lines.len() - 1] {
             let cut: String = lines[..=k].iter().map(|l| format!("{l}\n")).collect();
@@ -400,7 +492,11 @@ fn every_case_cut_short_is_a_clear_error() {
                 read_named: &small_bed,
             });
             match r {
-                Err(ImportError::Truncated { last_line, expected, .. }) => {
+                Err(ImportError::Truncated {
+                    last_line,
+                    expected,
+                    ..
+                }) => {
                     assert_eq!(last_line, k + 1, "{file}");
                     assert!(!expected.is_empty());
                 }
@@ -432,9 +528,13 @@ fn garbled_listings_name_the_line_the_value_and_what_was_expected() {
         .unwrap()
         .replace("+ .707107", "+.707107")
         .replace("- .707107", "-.707107");
-    let err = import_text("cadam.txt", &text, None).unwrap_err().to_string();
+    let err = import_text("cadam.txt", &text, None)
+        .unwrap_err()
+        .to_string();
     assert!(
-        err.contains("lines 56-64: walls[3] = ") && err.contains("957.449") && err.contains("must lie inside the domain box"),
+        err.contains("lines 56-64: walls[3] = ")
+            && err.contains("957.449")
+            && err.contains("must lie inside the domain box"),
         "{err}"
     );
 }

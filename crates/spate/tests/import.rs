@@ -54,21 +54,44 @@ fn converts_a_case_with_a_series_file_and_the_scene_loads() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
-    assert!(err.contains("ends at 22.5 s, before the end time 22.51 s"), "{err}");
+    assert!(
+        err.contains("ends at 22.5 s, before the end time 22.51 s"),
+        "{err}"
+    );
     assert_eq!(
         listing(d),
-        ["Case2.txt", "okushiri.bed.txt", "okushiri.json", "okushiri.obc1.txt", "tsunami_bed", "tsunami_obc"]
+        [
+            "Case2.txt",
+            "okushiri.bed.txt",
+            "okushiri.json",
+            "okushiri.obc1.txt",
+            "tsunami_bed",
+            "tsunami_obc"
+        ]
     );
     let scene = spate_scene::Scene::from_path(&out).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(scene.name, "Case2");
     assert_eq!(scene.walls.len(), 3);
     // written again without --force: refused, nothing changed
     let before = std::fs::read(&out).unwrap();
-    let o = spate(&["import", "swe-sphysics", case.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = spate(&[
+        "import",
+        "swe-sphysics",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(73), "{}", stderr(&o));
     assert!(stderr(&o).contains("pass --force"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap(), before);
-    let o = spate(&["import", "swe-sphysics", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);
+    let o = spate(&[
+        "import",
+        "swe-sphysics",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--force",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -77,7 +100,11 @@ fn bad_case_files_exit_65_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     // the Thacker listing as the guide prints it (2.416.667)
-    std::fs::copy(guide_case("garbled/Case1_thacker_as_printed.txt"), d.join("thacker.txt")).unwrap();
+    std::fs::copy(
+        guide_case("garbled/Case1_thacker_as_printed.txt"),
+        d.join("thacker.txt"),
+    )
+    .unwrap();
     // the wet dam break cut after its 30th line
     let text = std::fs::read_to_string(guide_case("Case1_wet_dam_break_1d.txt")).unwrap();
     let cut: String = text.lines().take(30).map(|l| format!("{l}\n")).collect();

@@ -157,7 +157,9 @@ impl<'a> Ctx<'a> {
             "numerics.newton_raphson.tolerance",
             "the Newton-Raphson tolerance",
         )?;
-        let (every, ev) = self.r.int("the number of time steps between Newton-Raphson solves")?;
+        let (every, ev) = self
+            .r
+            .int("the number of time steps between Newton-Raphson solves")?;
         if every < 1 {
             return Err(self.r.bad(
                 &ev,
@@ -165,7 +167,11 @@ impl<'a> Ctx<'a> {
                 "expected an integer ≥ 1",
             ));
         }
-        self.origin("numerics.newton_raphson.every_steps", &ev, "the Newton-Raphson cadence");
+        self.origin(
+            "numerics.newton_raphson.every_steps",
+            &ev,
+            "the Newton-Raphson cadence",
+        );
         let (max_it, mv2) = self
             .r
             .int("the maximum number of Newton-Raphson iterations")?;
@@ -186,7 +192,11 @@ impl<'a> Ctx<'a> {
             &[1, 2],
             "1 (variable time step) or 2 (fixed)",
         )?;
-        self.origin("numerics.time_step.variable", &vd, "the variable time step option");
+        self.origin(
+            "numerics.time_step.variable",
+            &vd,
+            "the variable time step option",
+        );
         let dt = self.positive_for(
             "numerics.time_step.max",
             "the time step, or the largest one with a variable time step (s)",
@@ -251,7 +261,9 @@ impl<'a> Ctx<'a> {
         )?;
         if self.r.at_end() {
             // the guide's 1-D case 3 listing ends here; precision does not matter to Spate
-            self.notes.push("The case file has no precision line (Spate computes in double precision).".into());
+            self.notes.push(
+                "The case file has no precision line (Spate computes in double precision).".into(),
+            );
         } else {
             self.r.choice(
                 "the precision",
@@ -275,7 +287,8 @@ impl<'a> Ctx<'a> {
         let lines = problems
             .iter()
             .map(|p| {
-                let exact: Vec<&Origin> = self.origins.iter().filter(|o| o.field == p.field).collect();
+                let exact: Vec<&Origin> =
+                    self.origins.iter().filter(|o| o.field == p.field).collect();
                 let under: Vec<&Origin> = self
                     .origins
                     .iter()
@@ -289,10 +302,16 @@ impl<'a> Ctx<'a> {
                 let scene = format!("{} = {}: {}", p.field, p.value, p.expected);
                 match (exact.as_slice(), under.as_slice(), above) {
                     ([o], _, _) | ([], [o], _) => {
-                        format!("  line {} ({}): `{}` gives {scene}", o.line, o.what, o.value)
+                        format!(
+                            "  line {} ({}): `{}` gives {scene}",
+                            o.line, o.what, o.value
+                        )
                     }
                     ([], [], Some(o)) => {
-                        format!("  line {} ({}): `{}` gives {scene}", o.line, o.what, o.value)
+                        format!(
+                            "  line {} ({}): `{}` gives {scene}",
+                            o.line, o.what, o.value
+                        )
                     }
                     ([], [], None) => format!("  {scene}"),
                     (many, [], _) | ([], many, _) | (many, _, _) => {
@@ -316,10 +335,10 @@ impl<'a> Ctx<'a> {
                 CaseDimension::One => "1-D",
                 CaseDimension::Two => "2-D",
             },
-            self.input
-                .path
-                .file_name()
-                .map_or_else(|| self.input.path.display().to_string(), |n| n.to_string_lossy().into_owned())
+            self.input.path.file_name().map_or_else(
+                || self.input.path.display().to_string(),
+                |n| n.to_string_lossy().into_owned()
+            )
         );
         for n in &self.notes {
             let _ = write!(d, " {n}");
@@ -456,7 +475,11 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
             &kinds,
             &format!("{} (inflow) or {} (outflow)", kinds[0], kinds[1]),
         )?;
-        c.origin(format!("open_boundaries[{k}].flow"), &kv, "the open boundary kind");
+        c.origin(
+            format!("open_boundaries[{k}].flow"),
+            &kv,
+            "the open boundary kind",
+        );
         let spacing = c.positive_for(
             &format!("open_boundaries[{k}].spacing"),
             &format!("dx of the {side} open boundary (m)"),
@@ -496,7 +519,8 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
     )?;
     let bed = match bed_type {
         1 => {
-            let spacing = c.positive_for("bed.spacing", "the distance between bottom particles (m)")?;
+            let spacing =
+                c.positive_for("bed.spacing", "the distance between bottom particles (m)")?;
             let flat_until = c.real_for("bed.flat_until", "xini, the end of the flat part (m)")?;
             let elevation = c.real_for("bed.elevation", "the elevation between 0 and xini (m)")?;
             let slope_degrees = c.real_for("bed.slope_degrees", "the beach slope (degrees)")?;
@@ -510,7 +534,8 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
             }
         }
         2 => {
-            let spacing = c.positive_for("bed.spacing", "the distance between bottom particles (m)")?;
+            let spacing =
+                c.positive_for("bed.spacing", "the distance between bottom particles (m)")?;
             let x0 = c.real_for("bed.x0", "x0 of the parabola y - y0 = h0((x - x0)/a)^2 (m)")?;
             let y0 = c.real_for("bed.y0", "y0 of the parabola (m)")?;
             let a = c.positive_for("bed.a", "a of the parabola (m)")?;
@@ -573,7 +598,8 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
             surface: [s0, s1],
             velocity: [u0, u1],
         });
-        let (more, _) = c.r.yes_no("whether another fluid block follows (1 yes, 0 no)")?;
+        let (more, _) =
+            c.r.yes_no("whether another fluid block follows (1 yes, 0 no)")?;
         if !more {
             break;
         }
@@ -653,38 +679,70 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         )?;
         let (count, cv) = c.r.int("the number of open boundaries")?;
         if count < 1 {
-            return Err(c.r.bad(&cv, "the number of open boundaries", "expected an integer ≥ 1"));
+            return Err(c.r.bad(
+                &cv,
+                "the number of open boundaries",
+                "expected an integer ≥ 1",
+            ));
         }
         for k in 0..count as usize {
             let n = k + 1;
             let f = format!("open_boundaries[{k}]");
-            c.origin(format!("{f}.min_distance"), &dv, "the minimum buffer distance");
+            c.origin(
+                format!("{f}.min_distance"),
+                &dv,
+                "the minimum buffer distance",
+            );
             let (kind, kv) = c.r.choice(
                 &format!("the kind of open boundary {n}"),
                 &[2, 3],
                 "2 (inflow) or 3 (outflow)",
             )?;
             c.origin(format!("{f}.flow"), &kv, "the open boundary kind");
-            let x0 = c.real_for(&format!("{f}.start"), &format!("the x start of open boundary {n} (m)"))?;
-            let y0 = c.real_for(&format!("{f}.start"), &format!("the y start of open boundary {n} (m)"))?;
-            let len = c.positive_for(&format!("{f}.end"), &format!("the length of open boundary {n} (m)"))?;
-            let nx = c.real_for(&format!("{f}.normal"), &format!("the x component of the normal of open boundary {n}"))?;
-            let ny = c.real_for(&format!("{f}.normal"), &format!("the y component of the normal of open boundary {n}"))?;
+            let x0 = c.real_for(
+                &format!("{f}.start"),
+                &format!("the x start of open boundary {n} (m)"),
+            )?;
+            let y0 = c.real_for(
+                &format!("{f}.start"),
+                &format!("the y start of open boundary {n} (m)"),
+            )?;
+            let len = c.positive_for(
+                &format!("{f}.end"),
+                &format!("the length of open boundary {n} (m)"),
+            )?;
+            let nx = c.real_for(
+                &format!("{f}.normal"),
+                &format!("the x component of the normal of open boundary {n}"),
+            )?;
+            let ny = c.real_for(
+                &format!("{f}.normal"),
+                &format!("the y component of the normal of open boundary {n}"),
+            )?;
             let (sigma, sv) = c.r.real_where(
                 &format!("the orientation of open boundary {n} (1 if z exits the x-y plane, -1 if it enters)"),
                 |s| s == 1.0 || s == -1.0,
                 "expected 1 or -1",
             )?;
             c.origin(format!("{f}.end"), &sv, "the open boundary orientation");
-            let spacing = c.positive_for(&format!("{f}.spacing"), &format!("dx of the particles of open boundary {n} (m)"))?;
+            let spacing = c.positive_for(
+                &format!("{f}.spacing"),
+                &format!("dx of the particles of open boundary {n} (m)"),
+            )?;
             let (steady, _) = c.r.choice(
                 &format!("whether open boundary {n} is steady"),
                 &[0, 1],
                 "0 (steady) or 1 (a time series file)",
             )?;
             let values = if steady == 0 {
-                let depth = c.real_for(&format!("{f}.values.steady.depth"), &format!("the water depth of open boundary {n} (m)"))?;
-                let velocity = c.real_for(&format!("{f}.values.steady.velocity"), &format!("the velocity of open boundary {n} (m/s)"))?;
+                let depth = c.real_for(
+                    &format!("{f}.values.steady.depth"),
+                    &format!("the water depth of open boundary {n} (m)"),
+                )?;
+                let velocity = c.real_for(
+                    &format!("{f}.values.steady.velocity"),
+                    &format!("the velocity of open boundary {n} (m/s)"),
+                )?;
                 BoundaryValues::Steady { depth, velocity }
             } else {
                 let name = c.r.word(&format!("the series file of open boundary {n}"))?;
@@ -729,22 +787,48 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
     let mut walls = Vec::new();
     let (closed, _) = c.r.yes_no("the closed boundaries option (1 yes, 0 no)")?;
     if closed {
-        let (mut more, _) = c.r.yes_no("whether a straight closed boundary follows (1 yes, 0 no)")?;
+        let (mut more, _) =
+            c.r.yes_no("whether a straight closed boundary follows (1 yes, 0 no)")?;
         while more {
             let k = walls.len();
             let n = k + 1;
             let f = format!("walls[{k}]");
-            let x0 = c.real_for(&format!("{f}.start"), &format!("the x start of closed boundary {n} (m)"))?;
-            let y0 = c.real_for(&format!("{f}.start"), &format!("the y start of closed boundary {n} (m)"))?;
-            let (m0, mv0) = c.r.yes_no(&format!("the start marker of closed boundary {n} (1 adds a corner particle, 0 no)"))?;
+            let x0 = c.real_for(
+                &format!("{f}.start"),
+                &format!("the x start of closed boundary {n} (m)"),
+            )?;
+            let y0 = c.real_for(
+                &format!("{f}.start"),
+                &format!("the y start of closed boundary {n} (m)"),
+            )?;
+            let (m0, mv0) = c.r.yes_no(&format!(
+                "the start marker of closed boundary {n} (1 adds a corner particle, 0 no)"
+            ))?;
             c.origin(format!("{f}.markers"), &mv0, "the start marker");
-            let x1 = c.real_for(&format!("{f}.end"), &format!("the x end of closed boundary {n} (m)"))?;
-            let y1 = c.real_for(&format!("{f}.end"), &format!("the y end of closed boundary {n} (m)"))?;
-            let (m1, mv1) = c.r.yes_no(&format!("the end marker of closed boundary {n} (1 adds a corner particle, 0 no)"))?;
+            let x1 = c.real_for(
+                &format!("{f}.end"),
+                &format!("the x end of closed boundary {n} (m)"),
+            )?;
+            let y1 = c.real_for(
+                &format!("{f}.end"),
+                &format!("the y end of closed boundary {n} (m)"),
+            )?;
+            let (m1, mv1) = c.r.yes_no(&format!(
+                "the end marker of closed boundary {n} (1 adds a corner particle, 0 no)"
+            ))?;
             c.origin(format!("{f}.markers"), &mv1, "the end marker");
-            let spacing = c.positive_for(&format!("{f}.spacing"), &format!("the distance between virtual particles of closed boundary {n} (m)"))?;
-            let nx = c.real_for(&format!("{f}.normal"), &format!("the x component of the inward normal of closed boundary {n}"))?;
-            let ny = c.real_for(&format!("{f}.normal"), &format!("the y component of the inward normal of closed boundary {n}"))?;
+            let spacing = c.positive_for(
+                &format!("{f}.spacing"),
+                &format!("the distance between virtual particles of closed boundary {n} (m)"),
+            )?;
+            let nx = c.real_for(
+                &format!("{f}.normal"),
+                &format!("the x component of the inward normal of closed boundary {n}"),
+            )?;
+            let ny = c.real_for(
+                &format!("{f}.normal"),
+                &format!("the y component of the inward normal of closed boundary {n}"),
+            )?;
             walls.push(Wall::Segment {
                 start: [x0, y0],
                 end: [x1, y1],
@@ -752,23 +836,42 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 spacing,
                 markers: [m0, m1],
             });
-            more = c.r.yes_no("whether another straight closed boundary follows (1 yes, 0 no)")?.0;
+            more =
+                c.r.yes_no("whether another straight closed boundary follows (1 yes, 0 no)")?
+                    .0;
         }
-        let (mut more, _) = c.r.yes_no("whether a circular closed boundary follows (1 yes, 0 no)")?;
+        let (mut more, _) =
+            c.r.yes_no("whether a circular closed boundary follows (1 yes, 0 no)")?;
         while more {
             let k = walls.len();
             let n = k + 1;
             let f = format!("walls[{k}]");
-            let xc = c.real_for(&format!("{f}.center"), &format!("the x centre of circular closed boundary {n} (m)"))?;
-            let yc = c.real_for(&format!("{f}.center"), &format!("the y centre of circular closed boundary {n} (m)"))?;
-            let radius = c.positive_for(&format!("{f}.radius"), &format!("the radius of circular closed boundary {n} (m)"))?;
-            let spacing = c.positive_for(&format!("{f}.spacing"), &format!("the distance between virtual particles of circular closed boundary {n} (m)"))?;
+            let xc = c.real_for(
+                &format!("{f}.center"),
+                &format!("the x centre of circular closed boundary {n} (m)"),
+            )?;
+            let yc = c.real_for(
+                &format!("{f}.center"),
+                &format!("the y centre of circular closed boundary {n} (m)"),
+            )?;
+            let radius = c.positive_for(
+                &format!("{f}.radius"),
+                &format!("the radius of circular closed boundary {n} (m)"),
+            )?;
+            let spacing = c.positive_for(
+                &format!("{f}.spacing"),
+                &format!(
+                    "the distance between virtual particles of circular closed boundary {n} (m)"
+                ),
+            )?;
             walls.push(Wall::Circle {
                 center: [xc, yc],
                 radius,
                 spacing,
             });
-            more = c.r.yes_no("whether another circular closed boundary follows (1 yes, 0 no)")?.0;
+            more =
+                c.r.yes_no("whether another circular closed boundary follows (1 yes, 0 no)")?
+                    .0;
         }
     }
 
@@ -785,9 +888,12 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         } = b
         {
             for p in [start, end] {
-                for (d, q) in [p[0] - BUFFER_MARGIN * spacing * normal[0], p[1] - BUFFER_MARGIN * spacing * normal[1]]
-                    .into_iter()
-                    .enumerate()
+                for (d, q) in [
+                    p[0] - BUFFER_MARGIN * spacing * normal[0],
+                    p[1] - BUFFER_MARGIN * spacing * normal[1],
+                ]
+                .into_iter()
+                .enumerate()
                 {
                     lo[d] = lo[d].min(q);
                     hi[d] = hi[d].max(q);
@@ -822,18 +928,36 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 let f = format!("bed.blocks[{k}]");
                 let (x0, xv) = c.r.real(&format!("the x position of bed block {n} (m)"))?;
                 c.origin(format!("{f}.min"), &xv, "the bed block position");
-                let y0 = c.real_for(&format!("{f}.min"), &format!("the y position of bed block {n} (m)"))?;
-                let lx = c.positive_for(&format!("{f}.max"), &format!("the length of bed block {n} (m)"))?;
-                let ly = c.positive_for(&format!("{f}.max"), &format!("the height of bed block {n} (m)"))?;
-                let spacing = c.positive_for(&format!("{f}.spacing"), &format!("the bottom particle spacing of bed block {n} (m)"))?;
-                let h_coefficient = c.real_for(&format!("{f}.h_coefficient"), &format!("the smoothing length coefficient of bed block {n}"))?;
+                let y0 = c.real_for(
+                    &format!("{f}.min"),
+                    &format!("the y position of bed block {n} (m)"),
+                )?;
+                let lx = c.positive_for(
+                    &format!("{f}.max"),
+                    &format!("the length of bed block {n} (m)"),
+                )?;
+                let ly = c.positive_for(
+                    &format!("{f}.max"),
+                    &format!("the height of bed block {n} (m)"),
+                )?;
+                let spacing = c.positive_for(
+                    &format!("{f}.spacing"),
+                    &format!("the bottom particle spacing of bed block {n} (m)"),
+                )?;
+                let h_coefficient = c.real_for(
+                    &format!("{f}.h_coefficient"),
+                    &format!("the smoothing length coefficient of bed block {n}"),
+                )?;
                 let (manning, mv) = c.r.real_where(
                     &format!("the Manning coefficient of bed block {n}"),
                     |x| x >= 0.0,
                     "expected a coefficient ≥ 0",
                 )?;
                 c.origin(format!("{f}.manning"), &mv, "the Manning coefficient");
-                let elevation = c.real_for(&format!("{f}.elevation"), &format!("the elevation of bed block {n} (m)"))?;
+                let elevation = c.real_for(
+                    &format!("{f}.elevation"),
+                    &format!("the elevation of bed block {n} (m)"),
+                )?;
                 has_friction |= manning > 0.0;
                 blocks.push(BedBlock {
                     min: vec![x0, y0],
@@ -843,7 +967,11 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                     h_coefficient,
                     manning,
                 });
-                if !c.r.yes_no("whether another bed block follows (1 yes, 0 no)")?.0 {
+                if !c
+                    .r
+                    .yes_no("whether another bed block follows (1 yes, 0 no)")?
+                    .0
+                {
                     break;
                 }
             }
@@ -870,11 +998,26 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         2 => {
             let a = c.positive_for("bed.a", "a of the basin b = h0 (x^2 + y^2)/a^2 (m)")?;
             let h0 = c.real_for("bed.h0", "h0 of the basin (m)")?;
-            let (lxb, lv) = c.r.real_where("the length of the basin's bed (m)", |x| x > 0.0, "expected a length > 0")?;
-            let (lyb, _) = c.r.real_where("the height of the basin's bed (m)", |x| x > 0.0, "expected a length > 0")?;
+            let (lxb, lv) = c.r.real_where(
+                "the length of the basin's bed (m)",
+                |x| x > 0.0,
+                "expected a length > 0",
+            )?;
+            let (lyb, _) = c.r.real_where(
+                "the height of the basin's bed (m)",
+                |x| x > 0.0,
+                "expected a length > 0",
+            )?;
             let spacing = c.positive_for("bed.spacing", "the bottom particle spacing (m)")?;
-            let h_coefficient = c.real_for("bed.h_coefficient", "the bottom smoothing length coefficient")?;
-            let (manning, mv) = c.r.real_where("the Manning coefficient", |x| x >= 0.0, "expected a coefficient ≥ 0")?;
+            let h_coefficient = c.real_for(
+                "bed.h_coefficient",
+                "the bottom smoothing length coefficient",
+            )?;
+            let (manning, mv) = c.r.real_where(
+                "the Manning coefficient",
+                |x| x >= 0.0,
+                "expected a coefficient ≥ 0",
+            )?;
             c.origin("bed.manning", &mv, "the Manning coefficient");
             has_friction = manning > 0.0;
             if lo != [0.0, 0.0] || hi != [lxb, lyb] {
@@ -907,7 +1050,10 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 contents: p.text,
             });
             c.origin("bed.path", &name, "the bed profile file");
-            c.notes.push(format!("Bed: {} bottom particles from `{}`.", p.rows, name.text));
+            c.notes.push(format!(
+                "Bed: {} bottom particles from `{}`.",
+                p.rows, name.text
+            ));
             Bed::File { path: file }
         }
     };
@@ -925,24 +1071,50 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
             let k = fluid.len();
             let n = k + 1;
             let f = format!("fluid[{k}]");
-            let x0 = c.real_for(&format!("{f}.origin"), &format!("the x position of fluid block {n} (m)"))?;
-            let y0 = c.real_for(&format!("{f}.origin"), &format!("the y position of fluid block {n} (m)"))?;
-            let lx = c.positive_for(&format!("{f}.size"), &format!("the length of fluid block {n} (m)"))?;
-            let ly = c.positive_for(&format!("{f}.size"), &format!("the height of fluid block {n} (m)"))?;
+            let x0 = c.real_for(
+                &format!("{f}.origin"),
+                &format!("the x position of fluid block {n} (m)"),
+            )?;
+            let y0 = c.real_for(
+                &format!("{f}.origin"),
+                &format!("the y position of fluid block {n} (m)"),
+            )?;
+            let lx = c.positive_for(
+                &format!("{f}.size"),
+                &format!("the length of fluid block {n} (m)"),
+            )?;
+            let ly = c.positive_for(
+                &format!("{f}.size"),
+                &format!("the height of fluid block {n} (m)"),
+            )?;
             let corners = ["South-West", "South-East", "North-West", "North-East"];
             let mut surface = [0.0; 4];
             for (q, corner) in corners.iter().enumerate() {
-                surface[q] = c.real_for(&format!("{f}.surface"), &format!("the water surface elevation at the {corner} corner of fluid block {n} (m)"))?;
+                surface[q] = c.real_for(
+                    &format!("{f}.surface"),
+                    &format!(
+                        "the water surface elevation at the {corner} corner of fluid block {n} (m)"
+                    ),
+                )?;
             }
             let mut u = [0.0; 4];
             for (q, corner) in corners.iter().enumerate() {
-                u[q] = c.real_for(&format!("{f}.u"), &format!("the x velocity at the {corner} corner of fluid block {n} (m/s)"))?;
+                u[q] = c.real_for(
+                    &format!("{f}.u"),
+                    &format!("the x velocity at the {corner} corner of fluid block {n} (m/s)"),
+                )?;
             }
             let mut v = [0.0; 4];
             for (q, corner) in corners.iter().enumerate() {
-                v[q] = c.real_for(&format!("{f}.v"), &format!("the y velocity at the {corner} corner of fluid block {n} (m/s)"))?;
+                v[q] = c.real_for(
+                    &format!("{f}.v"),
+                    &format!("the y velocity at the {corner} corner of fluid block {n} (m/s)"),
+                )?;
             }
-            let spacing = c.positive_for(&format!("{f}.spacing"), &format!("the particle spacing of fluid block {n} (m)"))?;
+            let spacing = c.positive_for(
+                &format!("{f}.spacing"),
+                &format!("the particle spacing of fluid block {n} (m)"),
+            )?;
             fluid.push(FluidRegion::Block2d {
                 origin: [x0, y0],
                 size: [lx, ly],
@@ -952,7 +1124,11 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 v,
                 rotation_degrees: 0.0,
             });
-            if !c.r.yes_no("whether another fluid block follows (1 yes, 0 no)")?.0 {
+            if !c
+                .r
+                .yes_no("whether another fluid block follows (1 yes, 0 no)")?
+                .0
+            {
                 break;
             }
         }
@@ -960,12 +1136,25 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         let xc = c.real_for("fluid[0].center", "the x centre of the circle (m)")?;
         let yc = c.real_for("fluid[0].center", "the y centre of the circle (m)")?;
         let radius = c.positive_for("fluid[0].radius", "the radius of the inside circle (m)")?;
-        let spacing = c.positive_for("fluid[0].spacing", "the particle distance inside the circle (m)")?;
-        let surface = c.real_for("fluid[0].surface", "the water surface elevation inside the circle (m)")?;
-        let u = c.real_for("fluid[0].velocity", "the x velocity inside the circle (m/s)")?;
-        let v = c.real_for("fluid[0].velocity", "the y velocity inside the circle (m/s)")?;
+        let spacing = c.positive_for(
+            "fluid[0].spacing",
+            "the particle distance inside the circle (m)",
+        )?;
+        let surface = c.real_for(
+            "fluid[0].surface",
+            "the water surface elevation inside the circle (m)",
+        )?;
+        let u = c.real_for(
+            "fluid[0].velocity",
+            "the x velocity inside the circle (m/s)",
+        )?;
+        let v = c.real_for(
+            "fluid[0].velocity",
+            "the y velocity inside the circle (m/s)",
+        )?;
         c.r.real("the particle distance outside the circle (m)")?;
-        let (outside, ov) = c.r.real("the water surface elevation outside the circle (m; 0 for dry)")?;
+        let (outside, ov) =
+            c.r.real("the water surface elevation outside the circle (m; 0 for dry)")?;
         c.r.real("the x velocity outside the circle (m/s)")?;
         c.r.real("the y velocity outside the circle (m/s)")?;
         if outside > 0.0 {
@@ -991,18 +1180,21 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
     }
 
     // splitting (refinement, refim_param)
-    let (refine, rv) = c.r.yes_no("the refinement (particle splitting) option (1 yes, 0 no)")?;
+    let (refine, rv) =
+        c.r.yes_no("the refinement (particle splitting) option (1 yes, 0 no)")?;
     let mut split = String::new();
     if refine {
-        let (eta, _) = c.r.real("eta, the distance coefficient of refined particles")?;
-        let (alpha, _) = c.r.real("alpha, the smoothing length coefficient of refined particles")?;
+        let (eta, _) =
+            c.r.real("eta, the distance coefficient of refined particles")?;
+        let (alpha, _) =
+            c.r.real("alpha, the smoothing length coefficient of refined particles")?;
         let _ = write!(split, "eta {eta}, alpha {alpha}");
     }
     let (gx, _) = c.r.real("the x size of the refinement grid (m)")?;
     let (gy, _) = c.r.real("the y size of the refinement grid (m)")?;
     let (dmin, _) = c.r.real("the minimum water depth for splitting (m)")?;
-    let mut last = rv.line;
     if refine {
+        let mut last;
         let _ = write!(split, ", grid {gx} x {gy} m, minimum depth {dmin} m, boxes");
         loop {
             let (x0, _) = c.r.real("x_min of the refinement box (m)")?;
@@ -1011,7 +1203,8 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
             let (y1, _) = c.r.real("y_max of the refinement box (m)")?;
             let (ratio, _) = c.r.real("the area ratio for splitting in the box")?;
             let _ = write!(split, " [{x0}, {x1}] x [{y0}, {y1}] (ratio {ratio})");
-            let (more, mv) = c.r.yes_no("whether another refinement box follows (1 yes, 0 no)")?;
+            let (more, mv) =
+                c.r.yes_no("whether another refinement box follows (1 yes, 0 no)")?;
             last = mv.line;
             if !more {
                 break;

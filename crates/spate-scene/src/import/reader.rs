@@ -67,13 +67,6 @@ impl LineReader {
         self.next >= self.values.len()
     }
 
-    /// Line number of the next value (or one past the end).
-    pub fn next_line(&self) -> usize {
-        self.values
-            .get(self.next)
-            .map_or(self.last_line + 1, |v| v.line)
-    }
-
     /// The next value, or the "file ends" error naming what was expected.
     pub fn value(&mut self, what: &str) -> Result<Value, ImportError> {
         match self.values.get(self.next) {

@@ -38,16 +38,14 @@ fn counted_rows(
     let first = count_line.split_whitespace().next().unwrap_or("");
     let count = match parse_int(first) {
         Some(n) if n > 0 => n as usize,
-        _ => {
-            return Err(bad(
-                cl,
-                first,
-                format!(
-                    "the row count (first line): expected a positive integer, then that many rows `{}`",
-                    names.join(" ")
-                ),
-            ))
-        }
+        _ => return Err(bad(
+            cl,
+            first,
+            format!(
+                "the row count (first line): expected a positive integer, then that many rows `{}`",
+                names.join(" ")
+            ),
+        )),
     };
     let mut rows = Vec::with_capacity(count);
     for (line, l) in lines {
@@ -144,11 +142,7 @@ pub fn bed_profile(file: &Path, text: &str, source_name: &str) -> Result<BedProf
             }
         }
         has_friction |= v[3] > 0.0;
-        let _ = writeln!(
-            out,
-            "{} {} {} {} {} {}",
-            v[0], v[1], v[2], v[3], v[4], v[5]
-        );
+        let _ = writeln!(out, "{} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5]);
     }
     Ok(BedProfile {
         text: out,
@@ -233,11 +227,19 @@ mod tests {
     #[test]
     fn bed_profile_round_trips_and_checks_count() {
         let p = Path::new("bed");
-        let b = bed_profile(p, "2\n0 0 0.1 0.025 0.0168 1.96E-4\n1. 0 .2 0 0.0168 1.96e-4\n", "bed")
-            .unwrap();
+        let b = bed_profile(
+            p,
+            "2\n0 0 0.1 0.025 0.0168 1.96E-4\n1. 0 .2 0 0.0168 1.96e-4\n",
+            "bed",
+        )
+        .unwrap();
         assert_eq!(b.rows, 2);
         assert!(b.has_friction);
-        assert!(b.text.contains("\n1 0 0.2 0 0.0168 0.000196\n"), "{}", b.text);
+        assert!(
+            b.text.contains("\n1 0 0.2 0 0.0168 0.000196\n"),
+            "{}",
+            b.text
+        );
         match bed_profile(p, "3\n0 0 0.1 0.025 0.0168 1.96E-4\n", "bed") {
             Err(ImportError::Truncated { expected, .. }) => {
                 assert!(expected.contains("row 2 of the 3"), "{expected}")

@@ -81,7 +81,10 @@ fn swe_sphysics(a: SweSphysicsArgs) -> Result<ExitCode, CliError> {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    let out = a.out.clone().unwrap_or_else(|| a.case.with_extension("json"));
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| a.case.with_extension("json"));
     if out.extension().and_then(|e| e.to_str()) != Some("json") {
         return Err(CliError::data(format!(
             "--out {}: the scene file must end in .json",
@@ -157,7 +160,9 @@ fn swe_sphysics(a: SweSphysicsArgs) -> Result<ExitCode, CliError> {
 /// the temporaries are removed and nothing is left behind.
 fn write_all(files: &[(PathBuf, String)]) -> Result<(), CliError> {
     let tmp = |p: &Path| {
-        let name = p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let name = p
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         p.with_file_name(format!(".{name}.import-{}.tmp", std::process::id()))
     };
     let mut written: Vec<PathBuf> = Vec::new();
@@ -181,7 +186,10 @@ fn write_all(files: &[(PathBuf, String)]) -> Result<(), CliError> {
     for (p, _) in files {
         if let Err(e) = std::fs::rename(tmp(p), p) {
             cleanup(&written);
-            return Err(CliError::io(format!("cannot rename into {}: {e}", p.display())));
+            return Err(CliError::io(format!(
+                "cannot rename into {}: {e}",
+                p.display()
+            )));
         }
     }
     Ok(())

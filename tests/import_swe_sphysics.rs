@@ -178,6 +178,11 @@ fn one_d_cases_match_the_hand_written_scenes_to_the_bit_and_run_the_same() {
         let mut a = d1(build_imported(file, &imp));
         let mut b = support::build1(&hand);
         assert_eq!(a.state.fluid.len(), b.state.fluid.len(), "{file}");
+        eprintln!(
+            "{file}: {} fluid, {} bottom particles in both",
+            a.state.fluid.len(),
+            a.state.bottom.as_ref().map_or(0, |b| b.x.len())
+        );
         let diff = differing_fields(&a.state, &b.state);
         // the hump's hand-written end time is 50 s, the case's 50.1 s: only the boundary
         // series' last row (at the end time) differs
@@ -537,4 +542,49 @@ fn garbled_listings_name_the_line_the_value_and_what_was_expected() {
             && err.contains("must lie inside the domain box"),
         "{err}"
     );
+}
+
+#[test]
+#[ignore = "tier 2: 10 steps of the imported and the hand-written Okushiri scene (48k particles)"]
+fn okushiri_runs_the_same_as_the_hand_written_scene() {
+    let (imp, hand) = okushiri_5488();
+    let mut a = d2(build_imported("okushiri-run", &imp));
+    let mut b = support::build2(&hand);
+    step_both(&mut a, &mut b, 10);
+    assert_eq!(
+        differing_fields(&a.state.fluid, &b.state.fluid),
+        Vec::<String>::new()
+    );
+    let (oa, ob) = (
+        a.state.open.as_ref().unwrap(),
+        b.state.open.as_ref().unwrap(),
+    );
+    assert_eq!(
+        differing_fields(&oa.buffer, &ob.buffer),
+        Vec::<String>::new()
+    );
+    assert_eq!(a.state.time.to_bits(), b.state.time.to_bits());
+}
+
+#[test]
+#[ignore = "tier 2: 20 steps of the imported and the hand-written CADAM scene (2450 particles, 13k bottom particles with h_b = 0.24 m)"]
+fn cadam_runs_within_rounding_of_the_hand_written_scene() {
+    let imp = import("Case4_cadam.txt");
+    let mut a = d2(build_imported("cadam-run", &imp));
+    let mut b = support::build2(&support::scene("cadam-bend-2d"));
+    step_both(&mut a, &mut b, 20);
+    let dx = a
+        .state
+        .fluid
+        .x
+        .iter()
+        .zip(&b.state.fluid.x)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "cadam, 20 steps: largest position difference {dx:.2e} m at t = {} s",
+        a.state.time
+    );
+    assert_eq!(a.state.fluid.len(), b.state.fluid.len());
+    assert!(dx < 1e-9, "{dx}");
 }

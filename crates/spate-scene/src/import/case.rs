@@ -452,7 +452,7 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
     let mut c = Ctx::new(input);
     let head = c.head(false)?;
     let length = c.positive_for("domain.max", "the length of the domain (m)")?;
-    let (open, ov) = c.r.choice(
+    let (open, _) = c.r.choice(
         "the open boundaries",
         &[0, 1, 2, 3],
         "0 (none), 1 (upstream), 2 (downstream) or 3 (both)",
@@ -510,7 +510,6 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
             velocity,
         });
     }
-    let _ = ov;
     let coef = head.numerics.h_coefficient;
     let (bed_type, bv) = c.r.choice(
         "the bed profile",
@@ -909,7 +908,7 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
     }
 
     // bed (slopingBed = blocks, parabolicBed, read_bedProfile)
-    let (bed_type, bv) = c.r.choice(
+    let (bed_type, _) = c.r.choice(
         "the bed profile",
         &[0, 1, 2, 3],
         "1 (flat bed in blocks), 2 (parabolic basin) or 3 (bed profile from a file)",
@@ -1057,7 +1056,6 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
             Bed::File { path: file }
         }
     };
-    let _ = bv;
 
     // fluid (surface_define, surface_circular)
     let (dist, dv) = c.r.choice(

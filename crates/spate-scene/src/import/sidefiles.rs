@@ -38,14 +38,16 @@ fn counted_rows(
     let first = count_line.split_whitespace().next().unwrap_or("");
     let count = match parse_int(first) {
         Some(n) if n > 0 => n as usize,
-        _ => return Err(bad(
-            cl,
-            first,
-            format!(
+        _ => {
+            return Err(bad(
+                cl,
+                first,
+                format!(
                 "the row count (first line): expected a positive integer, then that many rows `{}`",
                 names.join(" ")
             ),
-        )),
+            ))
+        }
     };
     let mut rows = Vec::with_capacity(count);
     for (line, l) in lines {

@@ -1,63 +1,153 @@
 //! 1-D dam breaks against their exact solutions: Stoker (wet bed, guide 4.2.1) and Ritter
-//! (dry bed, guide 4.2.2), at the shipped resolution and at half the spacing.
+//! (dry bed, guide 4.2.2), over the WHOLE channel at every output time of the seed case.
+//!
+//! The shipped scenes are closed channels (walls at x = 0 and x = 2000 m), a deviation from
+//! the seed files whose 1-D domain has open ends: through open ends the water ran out and the
+//! whole-domain error grew to 13.5 % (wet) and 15 % (dry) by t = 50 s. The exact solutions
+//! hold in the closed channel while no wave reaches a wall: at t = 50 s the Stoker
+//! rarefaction head is at 504.8 m and the shock at 1467.7 m, the Ritter front at 1990.5 m
+//! (checked in `waves_stay_clear_of_the_walls`).
+//!
+//! The comparison is on a fixed grid of points (every metre), not at the particles: the
+//! depth at a point is the Shepard interpolation of the particles' depths and 0 where no
+//! particle's support reaches it, so water missing from a part of the channel counts.
 
 mod support;
 use spate_exact::{ErrorNorms, Ritter, Stoker};
+use spate_sph::kernel::w;
 use support::*;
 
-const T: u64 = 4; // compare at output 4 = 40 s (interval 10 s)
+/// Output times of the seed cases (interval 10 s): outputs 1..=5 are 10..50 s.
+const OUTPUTS: u64 = 5;
+const LENGTH: f64 = 2000.0;
 
-/// Relative L1/L2 depth error against `exact` over particles with `lo < x < hi`.
-fn errors(run: &spate_scene::Run<1>, exact: impl Fn(f64) -> f64, lo: f64, hi: f64) -> ErrorNorms {
-    ErrorNorms::from_pairs(
-        (0..run.state.fluid.len())
-            .filter(|&i| (lo..hi).contains(&run.state.fluid.x[i][0]))
-            .map(|i| (depth(run, i), exact(run.state.fluid.x[i][0]))),
-    )
+/// Shepard-interpolated depth of the run at `x` (0 where no particle reaches).
+fn depth_at(run: &spate_scene::Run<1>, x: f64) -> f64 {
+    let f = &run.state.fluid;
+    let (mut s0, mut sd) = (0.0, 0.0);
+    for j in 0..f.len() {
+        let r = (x - f.x[j][0]).abs();
+        if r < 2.0 * f.h[j] {
+            let vw = f.mass[j] / f.rho[j] * w::<1>(r, f.h[j]);
+            s0 += vw;
+            sd += vw * depth(run, j);
+        }
+    }
+    if s0 > 0.0 {
+        sd / s0
+    } else {
+        0.0
+    }
 }
 
-fn stoker_error(factor: f64) -> ErrorNorms {
+/// Relative depth errors over the whole channel, on a 1 m grid of points.
+fn whole_domain(run: &spate_scene::Run<1>, exact: impl Fn(f64) -> f64) -> ErrorNorms {
+    let n = LENGTH as usize;
+    ErrorNorms::from_pairs((0..n).map(|k| {
+        let x = k as f64 + 0.5;
+        (depth_at(run, x), exact(x))
+    }))
+}
+
+/// Whole-domain relative L1 at each output time 10..50 s, after scaling the spacing.
+fn stoker_errors(factor: f64) -> Vec<f64> {
     let mut s = scene("dam-break-1d-wet");
     scale_spacing(&mut s, factor);
     let mut run = build1(&s);
-    run_to_output(&mut run, T, |_, _| {});
-    assert!(all_finite(&run));
     let exact = Stoker::new(9.81, 10.0, 5.0, 1000.0).unwrap();
-    // the domain ends have no walls: rarefactions enter from x = 0 and x = 2000 at
-    // √(g h); the window [650, 1650] stays clear of them at t = 40 s
-    errors(&run, |x| exact.state(x, 40.0).0, 650.0, 1650.0)
+    let mut out = Vec::new();
+    for k in 1..=OUTPUTS {
+        run_to_output(&mut run, k, |_, _| {});
+        assert!(all_finite(&run));
+        let t = run.state.time;
+        out.push(whole_domain(&run, |x| exact.state(x, t).0).rel_l1);
+    }
+    out
+}
+
+fn ritter_errors(factor: f64) -> (Vec<f64>, f64) {
+    let mut s = scene("dam-break-1d-dry");
+    scale_spacing(&mut s, factor);
+    let mut run = build1(&s);
+    let exact = Ritter::new(9.81, 10.0, 1000.0).unwrap();
+    let mut max_front_excess = f64::NEG_INFINITY;
+    let mut out = Vec::new();
+    for k in 1..=OUTPUTS {
+        run_to_output(&mut run, k, |r, _| {
+            let front = r
+                .state
+                .fluid
+                .x
+                .iter()
+                .map(|x| x[0])
+                .fold(f64::MIN, f64::max);
+            max_front_excess = max_front_excess.max(front - exact.front_position(r.state.time));
+            assert!(all_finite(r), "non-finite value at t = {}", r.state.time);
+        });
+        let t = run.state.time;
+        out.push(whole_domain(&run, |x| exact.state(x, t).0).rel_l1);
+    }
+    (out, max_front_excess)
 }
 
 #[test]
-fn stoker_wet_dam_break_error_is_small_and_shrinks_with_spacing() {
-    let coarse = stoker_error(1.0);
-    let fine = stoker_error(0.5);
+fn waves_stay_clear_of_the_walls() {
+    let st = Stoker::new(9.81, 10.0, 5.0, 1000.0).unwrap();
+    let ri = Ritter::new(9.81, 10.0, 1000.0).unwrap();
+    let t = 10.0 * OUTPUTS as f64;
+    assert!(st.head_position(t) > 0.0 && st.shock_position(t) < LENGTH);
+    assert!(ri.head_position(t) > 0.0 && ri.front_position(t) < LENGTH);
     eprintln!(
-        "Stoker rel L1: {:.4e} (Δx 10/20 m), {:.4e} (5/10 m); rel L2 {:.4e}, {:.4e}",
-        coarse.rel_l1, fine.rel_l1, coarse.rel_l2, fine.rel_l2
+        "t = {t} s: Stoker head {:.1} m, shock {:.1} m; Ritter head {:.1} m, front {:.1} m",
+        st.head_position(t),
+        st.shock_position(t),
+        ri.head_position(t),
+        ri.front_position(t)
     );
-    assert!(
-        coarse.rel_l1 < 0.023,
-        "Stoker L1 {:.4e} at the shipped spacing",
-        coarse.rel_l1
-    );
-    assert!(
-        fine.rel_l1 < 0.014,
-        "Stoker L1 {:.4e} at half spacing",
-        fine.rel_l1
-    );
-    assert!(
-        fine.rel_l1 < 0.8 * coarse.rel_l1,
-        "error must shrink with spacing: {:.4e} → {:.4e}",
-        coarse.rel_l1,
-        fine.rel_l1
-    );
+}
+
+#[test]
+fn stoker_whole_channel_error_at_every_output() {
+    let e = stoker_errors(1.0);
+    eprintln!("Stoker whole-domain rel L1 at 10..50 s (Δx 10/20 m): {e:.4?}");
+    for (k, err) in e.iter().enumerate() {
+        assert!(
+            *err <= 0.015,
+            "Stoker whole-domain L1 {err:.4e} at t = {} s",
+            10 * (k + 1)
+        );
+    }
+}
+
+#[test]
+fn ritter_whole_channel_error_at_every_output() {
+    let (e, excess) = ritter_errors(1.0);
+    eprintln!("Ritter whole-domain rel L1 at 10..50 s (Δx 10 m): {e:.4?}; front ahead of exact by at most {excess:.2} m");
+    for (k, err) in e.iter().enumerate() {
+        assert!(
+            *err <= 0.02,
+            "Ritter whole-domain L1 {err:.4e} at t = {} s",
+            10 * (k + 1)
+        );
+    }
+    // the particle cloud's edge may sit up to one smoothing length ahead of the exact
+    // front at the first steps (particles, not a contour); it must never run faster
+    assert!(excess < 12.0, "front ahead of exact by {excess} m");
+}
+
+#[test]
+fn whole_channel_errors_shrink_with_spacing() {
+    let (sc, sf) = (stoker_errors(1.0), stoker_errors(0.5));
+    let (rc, rf) = (ritter_errors(1.0).0, ritter_errors(0.5).0);
+    eprintln!("rel L1 at 40 s, seed / half spacing: Stoker {:.4e} / {:.4e}, Ritter {:.4e} / {:.4e}", sc[3], sf[3], rc[3], rf[3]);
+    assert!(sf[3] < 0.8 * sc[3], "Stoker: {:.4e} → {:.4e}", sc[3], sf[3]);
+    assert!(rf[3] < 0.8 * rc[3], "Ritter: {:.4e} → {:.4e}", rc[3], rf[3]);
 }
 
 #[test]
 fn stoker_plateau_and_shock_position() {
     let mut run = build1(&scene("dam-break-1d-wet"));
-    run_to_output(&mut run, T, |_, _| {});
+    run_to_output(&mut run, 4, |_, _| {});
     let exact = Stoker::new(9.81, 10.0, 5.0, 1000.0).unwrap();
     let f = &run.state.fluid;
     // middle state between the tail of the rarefaction and the shock
@@ -93,48 +183,4 @@ fn stoker_plateau_and_shock_position() {
         .map(|i| f.x[i][0])
         .unwrap();
     assert!((xs - shock).abs() < 25.0, "shock at {xs}, exact {shock}");
-}
-
-fn ritter_error(factor: f64) -> (ErrorNorms, f64) {
-    let mut s = scene("dam-break-1d-dry");
-    scale_spacing(&mut s, factor);
-    let mut run = build1(&s);
-    let exact = Ritter::new(9.81, 10.0, 1000.0).unwrap();
-    let mut max_front_excess = f64::NEG_INFINITY;
-    run_to_output(&mut run, T, |r, _| {
-        let front = r
-            .state
-            .fluid
-            .x
-            .iter()
-            .map(|x| x[0])
-            .fold(f64::MIN, f64::max);
-        max_front_excess = max_front_excess.max(front - exact.front_position(r.state.time));
-        assert!(all_finite(r), "non-finite value at t = {}", r.state.time);
-    });
-    let front = exact.front_position(40.0);
-    (
-        errors(&run, |x| exact.state(x, 40.0).0, 650.0, front),
-        max_front_excess,
-    )
-}
-
-#[test]
-fn ritter_dry_dam_break_front_never_outruns_exact_and_error_shrinks() {
-    let (coarse, excess_c) = ritter_error(1.0);
-    let (fine, excess_f) = ritter_error(0.5);
-    eprintln!("Ritter rel L1: {:.4e} (Δx 10 m), {:.4e} (5 m); front ahead of exact by at most {excess_c:.2} / {excess_f:.2} m", coarse.rel_l1, fine.rel_l1);
-    // the particle cloud's edge may sit up to one smoothing length ahead of the exact
-    // front at the first steps (particles, not a contour); it must never run faster
-    assert!(
-        excess_c < 12.0 && excess_f < 6.0,
-        "front ahead of exact: {excess_c}, {excess_f}"
-    );
-    assert!(coarse.rel_l1 < 0.009, "Ritter L1 {:.4e}", coarse.rel_l1);
-    assert!(
-        fine.rel_l1 < 0.8 * coarse.rel_l1,
-        "error must shrink: {:.4e} → {:.4e}",
-        coarse.rel_l1,
-        fine.rel_l1
-    );
 }

@@ -5,7 +5,7 @@ use crate::format::*;
 use spate_sph::kernel::w;
 use spate_sph::open::{Buffer, Flow, OpenBoundaries, OpenBoundary};
 use spate_sph::{
-    bed_elevation_at, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
+    bed_elevation_at, BedBalance, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
     Vector, WallShape, Walls,
 };
 use std::path::Path;
@@ -224,6 +224,15 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
         h_cap_factor: n.h_cap_factor,
         domain_min: scene.domain.min.iter().map(|x| x - margin).collect(),
         domain_max: scene.domain.max.iter().map(|x| x + margin).collect(),
+        bed_balance: match n.bed_balance {
+            Some(BedBalanceSpec::Reference) => BedBalance::Reference,
+            Some(BedBalanceSpec::SurfaceGradient) => BedBalance::SurfaceGradient,
+            // the two-shock Riemann pressure has no surface-gradient form
+            None if matches!(n.stabilisation, StabilisationSpec::TwoShockRiemann {}) => {
+                BedBalance::Reference
+            }
+            None => BedBalance::SurfaceGradient,
+        },
         wall_shapes: scene
             .walls
             .iter()

@@ -105,6 +105,23 @@ pub struct Numerics {
     /// A particle with `h > h_cap_factor·h0` is removed (the reference uses 100).
     #[serde(default = "default_h_cap")]
     pub h_cap_factor: f64,
+    /// Pressure / bed-slope discretisation over an uneven bed; omitted means
+    /// `surface_gradient` (well-balanced), except under the two-shock Riemann solver, which
+    /// has only the reference form. Not written when omitted, so the canonical JSON (and the
+    /// scene hash in checkpoints) of scenes without it is what it was before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bed_balance: Option<BedBalanceSpec>,
+}
+
+/// `numerics.bed_balance`: how still water over an uneven bed is kept still.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BedBalanceSpec {
+    /// Well-balanced surface-gradient form (Xia et al. 2013 in spirit): `−g∇η` with
+    /// `η = d + b`, zero for a flat surface over any bed; initial masses reproduce the surface.
+    SurfaceGradient,
+    /// The SWE-SPHysics form: `−g∇d` plus the bed slope source of the bottom particles.
+    Reference,
 }
 
 fn default_coef() -> f64 {

@@ -151,6 +151,16 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             "must be > 1 (the reference uses 100)",
         );
     }
+    if n.bed_balance == Some(BedBalanceSpec::SurfaceGradient)
+        && matches!(n.stabilisation, StabilisationSpec::TwoShockRiemann {})
+    {
+        c.fail(
+            "numerics.bed_balance",
+            "surface_gradient",
+            "the two-shock Riemann solver has only \"reference\"; use \"reference\" or a \
+             lax_friedrichs / artificial_viscosity stabilisation",
+        );
+    }
     c.positive("time.end", s.time.end);
     c.positive("time.output_interval", s.time.output_interval);
     if s.time.output_interval.is_finite()

@@ -177,3 +177,33 @@ fn every_shipped_scene_parses_and_builds() {
     }
     assert!(n >= 9, "only {n} scenes found");
 }
+
+#[test]
+fn bed_balance_is_validated() {
+    // a misspelt choice names the field's valid values
+    let msg = problems(&with(|v| {
+        v["numerics"]["bed_balance"] = "surface".into();
+    }));
+    assert!(
+        msg.contains("surface_gradient") && msg.contains("reference"),
+        "{msg}"
+    );
+    // the two-shock Riemann pressure has no surface-gradient form
+    let msg = problems(&with(|v| {
+        v["numerics"]["stabilisation"] = serde_json::json!({ "kind": "two_shock_riemann" });
+        v["numerics"]["bed_balance"] = "surface_gradient".into();
+    }));
+    assert!(
+        msg.contains("`numerics.bed_balance` = \"surface_gradient\""),
+        "{msg}"
+    );
+    // both spellings are accepted otherwise, and omitting it is the well-balanced default
+    for b in ["surface_gradient", "reference"] {
+        let text = with(|v| v["numerics"]["bed_balance"] = b.into());
+        let s = Scene::from_json(&text, Path::new("scene.json")).unwrap();
+        assert!(s.build(Path::new(".")).is_ok());
+    }
+    let s = Scene::from_json(GOOD, Path::new("scene.json")).unwrap();
+    let p = spate_scene::params(&s, 1.0);
+    assert_eq!(p.bed_balance, spate_sph::BedBalance::SurfaceGradient);
+}

@@ -13,6 +13,7 @@
 //! Every sum over neighbours runs in a fixed order, so results are the same bits for any
 //! thread count and across checkpoint/resume.
 
+pub mod balance;
 pub mod kernel;
 pub mod model;
 pub mod neighbours;
@@ -25,7 +26,7 @@ pub mod walls;
 
 pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
-pub use params::{Params, Stabilisation};
+pub use params::{BedBalance, Params, Stabilisation};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport, TimeStepLimit};
 pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};

@@ -112,6 +112,8 @@ pub struct ModelChoice {
     pub walls: bool,
     /// Open boundaries (buffer zones) on/off.
     pub open: bool,
+    /// Well-balanced surface-gradient form of the pressure and bed terms (only with a bed).
+    pub balanced: bool,
 }
 
 impl ModelChoice {
@@ -126,8 +128,11 @@ impl ModelChoice {
         // `/open=1` only when on, so tags of models without open boundaries (and their
         // checkpoints) are those of earlier versions
         let open = if self.open { "/open=1" } else { "" };
+        // `/wb=1` only for the well-balanced bed, so a checkpoint of the reference bed terms
+        // (all earlier versions) is never resumed under the surface-gradient form
+        let wb = if self.balanced { "/wb=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

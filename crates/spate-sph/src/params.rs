@@ -16,6 +16,22 @@ pub enum Stabilisation {
     TwoShockRiemann,
 }
 
+/// How the pressure and bed-slope terms are discretised over a bed of bottom particles.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BedBalance {
+    /// Well-balanced: the momentum equation carries `−g∇η` of the surface `η = d + b`, as a
+    /// corrected SPH difference over the fluid neighbours, which is zero to round-off for a
+    /// flat surface whatever the bed; the bed term keeps only the bed-following (curvature
+    /// and slope) correction; the initial masses are adjusted so that the summation depth
+    /// reproduces the scene's surface. The default.
+    #[default]
+    SurfaceGradient,
+    /// SWE-SPHysics: the variationally consistent `−g∇d` of the summation depth plus the
+    /// slope source with the corrected bed gradient of the bottom particles (SCHEME.md §5.3);
+    /// still water over an uneven bed moves.
+    Reference,
+}
+
 /// Constants of a run: physics, numerics and the output schedule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Params {
@@ -57,6 +73,9 @@ pub struct Params {
     pub domain_min: Vec<f64>,
     /// Upper corner of the box outside which particles are removed.
     pub domain_max: Vec<f64>,
+    /// Pressure / bed-slope discretisation when the run has a bed (no effect on a flat bed).
+    #[serde(default)]
+    pub bed_balance: BedBalance,
     /// The walls' exact geometry, which every drift is checked against (empty: no walls).
     pub wall_shapes: Vec<crate::walls::WallShape>,
 }

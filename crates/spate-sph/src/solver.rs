@@ -127,6 +127,8 @@ struct Scratch<const D: usize> {
     wall_grid: Option<CellGrid<D>>,
     /// Grid over the buffer particles of open boundaries (rebuilt whenever they move).
     open_grid: Option<CellGrid<D>>,
+    /// What the initial mass balance of the well-balanced bed did (`None`: not run).
+    mass_balance: Option<crate::balance::MassBalance>,
 }
 
 /// The solver of one run: its constants and the step chosen for its model.
@@ -246,6 +248,9 @@ impl<const D: usize> Solver<D> {
             friction,
             walls: state.walls.is_some(),
             open: state.open.is_some(),
+            balanced: state.bottom.is_some()
+                && params.stabilisation != Stabilisation::TwoShockRiemann
+                && params.bed_balance == crate::params::BedBalance::SurfaceGradient,
         };
         let (step_fn, init_fn) = *select_any(model, D)
             .downcast::<(StepFn<D>, InitFn<D>)>()
@@ -272,8 +277,15 @@ impl<const D: usize> Solver<D> {
                 bed_h_max,
                 wall_grid,
                 open_grid: None,
+                mass_balance: None,
             },
         }
+    }
+
+    /// What the initial mass balance of the well-balanced bed did in [`Solver::initialise`]
+    /// (`None` when it did not run: flat bed, reference bed terms, or a resumed state).
+    pub fn mass_balance(&self) -> Option<crate::balance::MassBalance> {
+        self.scratch.mass_balance
     }
 
     /// The run constants.
@@ -354,6 +366,8 @@ fn rebuild_open_grid<const D: usize, const OPEN: bool>(sc: &mut Scratch<D>, st: 
 struct Aux<const D: usize> {
     k: Scaled,
     d: f64,
+    /// Surface elevation `η = d + b` (the depth on a flat bed; used by the balanced form).
+    eta: f64,
     wave: f64,
     beta: f64,
     vol: f64,
@@ -446,6 +460,44 @@ fn init_impl<
     // neighbours' kernels give would otherwise get a tiny h and a tiny time step).
     let reach: Vec<f64> = st.fluid.h0.iter().map(|h| h * REACH_MARGIN).collect();
     let lists = NeighbourLists::build(&st.fluid.x, &reach);
+    let mut lists = lists;
+    if BED && !S::RIEMANN && p.bed_balance == crate::params::BedBalance::SurfaceGradient {
+        // a surface at rest must start flat: masses such that the summation reproduces the
+        // scene's depth (the builder's ρ) at every particle, not only on an interior lattice
+        let mut dropped = 0;
+        let mut nominal = st.fluid.mass.clone();
+        loop {
+            let rows = summation_rows::<D, WALLS, OPEN>(sc, p, st, &lists);
+            let target = st.fluid.rho.clone();
+            let mut mb = crate::balance::balance_masses(
+                &rows,
+                &target,
+                &mut st.fluid.mass,
+                MASS_BALANCE_TOLERANCE,
+                MASS_BALANCE_MAX_ITERATIONS,
+            );
+            // A shoreline particle whose neighbours alone already give more than its depth
+            // would need a negative mass: its mass collapses. It stands where the
+            // summation says the water is deeper than the scene's: it is dropped, like
+            // a dry point of the generator, and the rest balanced again.
+            let keep: Vec<bool> = (0..st.fluid.len())
+                .map(|i| st.fluid.mass[i] >= MASS_BALANCE_DROP * nominal[i])
+                .collect();
+            let gone = keep.iter().filter(|k| !**k).count();
+            mb.dropped = dropped;
+            if gone == 0 || gone == keep.len() || dropped > st.fluid.len() {
+                sc.mass_balance = Some(mb);
+                break;
+            }
+            dropped += gone;
+            st.fluid.retain(&keep);
+            retain_vec(&mut nominal, &keep);
+            let reach: Vec<f64> = st.fluid.h0.iter().map(|h| h * REACH_MARGIN).collect();
+            lists = NeighbourLists::build(&st.fluid.x, &reach);
+        }
+    }
+    let n = st.fluid.len();
+    st.fluid.alpha.resize(n, 0.0);
     let f = &st.fluid;
     let walls = wall_parts::<D, WALLS>(sc, st);
     let open = open_parts::<D, OPEN>(sc, st);
@@ -493,6 +545,67 @@ fn init_impl<
     }
     finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
     st.initial_mass = st.total_mass();
+}
+
+/// Relative tolerance of the initial mass balance (well below any physical effect: a depth
+/// error of 1e-13·d).
+const MASS_BALANCE_TOLERANCE: f64 = 1e-13;
+/// Iteration cap of the initial mass balance.
+const MASS_BALANCE_MAX_ITERATIONS: u32 = 3000;
+/// A particle whose balanced mass falls below this fraction of its nominal mass is dropped
+/// at t = 0 (its neighbours already give more than its depth).
+const MASS_BALANCE_DROP: f64 = 1e-2;
+
+/// The summation of the initial state (`h = h0`) as rows for [`crate::balance::balance_masses`].
+fn summation_rows<const D: usize, const WALLS: bool, const OPEN: bool>(
+    sc: &Scratch<D>,
+    p: &Params,
+    st: &State<D>,
+    lists: &NeighbourLists,
+) -> crate::balance::SummationRows {
+    let f = &st.fluid;
+    let walls = wall_parts::<D, WALLS>(sc, st);
+    let open = open_parts::<D, OPEN>(sc, st);
+    type Row = (f64, Vec<(u32, f64)>, f64);
+    let rows: Vec<Row> = (0..f.len())
+        .into_par_iter()
+        .map(|i| {
+            let h = f.h0[i];
+            let mut own = w0::<D>(h);
+            let mut nb = Vec::with_capacity(lists.of(i).len());
+            for &j in lists.of(i) {
+                let r = (f.x[i] - f.x[j as usize]).norm();
+                let wij = w::<D>(r, h);
+                if wij > 0.0 {
+                    nb.push((j, wij));
+                }
+            }
+            if let Some((wl, grid)) = walls {
+                // ghost mass is proportional to the particle's own: per unit mass here
+                wl.for_each_ghost(grid, &f.x[i], &f.v[i], h, h, 1.0, p.h_coefficient, |r, _, mg| {
+                    own += mg * w::<D>(r.norm(), h);
+                });
+            }
+            let mut fixed = 0.0;
+            if let Some((ob, og)) = open {
+                ob.for_each_near(og, &f.x[i], h, |b, _, r2| {
+                    fixed += ob.buffer.mass[b] * w::<D>(r2.sqrt(), h);
+                });
+            }
+            (own, nb, fixed)
+        })
+        .collect();
+    let mut out = crate::balance::SummationRows {
+        self_weight: Vec::with_capacity(rows.len()),
+        neighbours: Vec::with_capacity(rows.len()),
+        fixed: Vec::with_capacity(rows.len()),
+    };
+    for (own, nb, fixed) in rows {
+        out.self_weight.push(own);
+        out.neighbours.push(nb);
+        out.fixed.push(fixed);
+    }
+    out
 }
 
 #[allow(clippy::too_many_lines)]
@@ -626,6 +739,8 @@ fn step_impl<
     let open = open_parts::<D, OPEN>(sc, st);
     let g = p.g;
     let rw = p.rho_w;
+    // well-balanced bed terms (a run-time choice, fixed for the run; only with a bed)
+    let balanced = BED && !S::RIEMANN && p.bed_balance == crate::params::BedBalance::SurfaceGradient;
     // per-particle constants, so the pair loop pays no sqrt, division or power per pair
     let aux: Vec<Aux<D>> = (0..f.len())
         .into_par_iter()
@@ -635,6 +750,7 @@ fn step_impl<
             Aux {
                 k: Scaled::new::<D>(f.h[i]),
                 d,
+                eta: if balanced { d + f.bed[i] } else { d },
                 wave: c + f.v[i].norm(),
                 beta: beta::<D>(f.rho[i], f.alpha[i]),
                 vol: f.mass[i] / f.rho[i],
@@ -652,6 +768,8 @@ fn step_impl<
             let (di, bi) = (ai.d, ai.beta);
             let mut acc = Vector::<D>::zeros();
             let mut ar = 0.0;
+            // balanced form: Σ V_j (η_j − η_i) ∇W_ij(h_i) and its correction matrix
+            let mut surf = crate::balance::SurfaceGradient::<D>::new();
             for &j in lists.of(i) {
                 let j = j as usize;
                 let rv = xi - f.x[j];
@@ -707,7 +825,14 @@ fn step_impl<
                     let h_bar = 0.5 * (hi + hj);
                     let rho_bar = 0.5 * rw * (di + dj);
                     let pi = stab.pi(rv.dot(&jump), r2, c_bar, h_bar, rho_bar);
-                    acc -= mj * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
+                    if balanced {
+                        // the pressure is −g∇η below; the pair keeps its stabilisation
+                        surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
+                        acc -= (gi + gj) * (0.5 * mj * pi);
+                    } else {
+                        acc -= mj
+                            * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
+                    }
                 }
                 ar += aj.vol * (vi - vj).dot(&gi);
             }
@@ -736,7 +861,9 @@ fn step_impl<
                         } else {
                             // ghost pair: ρ̄ = ρ_i, h̄ = h_i, c̄ = c_i (SCHEME.md §14 item 1)
                             let pi = stab.pi(r.dot(&(vi - vg)), r2, ci, hi, rhoi);
-                            acc -= grad * (mg * (g / rw * bi + pi));
+                            // balanced: the ghost carries η_g = η_i, no surface difference
+                            let pressure = if balanced { 0.0 } else { g / rw * bi };
+                            acc -= grad * (mg * (pressure + pi));
                         }
                         ar += (mg / rhoi) * (vi - vg).dot(&grad);
                     },
@@ -779,7 +906,14 @@ fn step_impl<
                         let c_bar = ai.wave.max((g * db).sqrt() + vb.norm());
                         let rho_bar = 0.5 * rw * (di + db);
                         let pi = stab.pi(rv.dot(&jump), r2, c_bar, hi, rho_bar);
-                        acc -= gi * (mb * ((bi + 1.0) * (g / (2.0 * rw)) + pi));
+                        if balanced {
+                            // a buffer particle stands on the bed under particle i (the
+                            // boundaries sit where the bed is flat): η_b − η_i = d_b − d_i
+                            surf.add(&rv, &gi, mb / rhob, db - di);
+                            acc -= gi * (mb * pi);
+                        } else {
+                            acc -= gi * (mb * ((bi + 1.0) * (g / (2.0 * rw)) + pi));
+                        }
                     }
                     ar += (mb / rhob) * (vi - vb).dot(&gi);
                 });
@@ -792,7 +926,16 @@ fn step_impl<
             } else {
                 0.0
             };
-            if BED {
+            if balanced {
+                acc += crate::balance::balanced_acceleration(
+                    g,
+                    surf.gradient(),
+                    &acc,
+                    &vi,
+                    &f.bed_grad[i],
+                    &f.bed_hess[i],
+                );
+            } else if BED {
                 // slope source S_bed = [(g + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b (SCHEME.md §5.3)
                 let gb = f.bed_grad[i];
                 let hv = f.bed_hess[i] * vi;
@@ -1236,7 +1379,7 @@ fn finish_density<
 }
 
 /// Kernel-gradient correction `L = M⁻¹`, or `None` (identity) when `|det M| ≤ 1e-6`.
-fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
+pub(crate) fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
     let mut inv = Matrix::<D>::zeros();
     match D {
         1 => {

@@ -160,6 +160,7 @@ mod tests {
             h_cap_factor: 100.0,
             domain_min: vec![-5.0],
             domain_max: vec![125.0],
+            bed_balance: Default::default(),
             wall_shapes: Vec::new(),
         };
         let mut st = State {

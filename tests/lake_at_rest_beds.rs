@@ -130,7 +130,7 @@ fn scene(bed: Bed, dim: usize, balance: &str) -> Scene {
                 seg([0.0, SIDE], [0.0, 0.0], [1.0, 0.0])
             ]),
             json!([{ "type": "block_2d", "origin": [0.0, 0.0], "size": [SIDE, SIDE],
-                     "spacing": DX, "surface": [LEVEL; 4], "u": [0.0; 4], "v": [0.0; 4] }]),
+                     "spacing": DX, "surface": [LEVEL, LEVEL, LEVEL, LEVEL], "u": [0.0, 0.0, 0.0, 0.0], "v": [0.0, 0.0, 0.0, 0.0] }]),
             json!({ "min": [0.0, 0.0], "max": [SIDE, SIDE] }),
         )
     };

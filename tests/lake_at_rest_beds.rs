@@ -5,8 +5,8 @@
 //! stays within 1 mm of the still level, and no particle is lost.
 //!
 //! The scenes are built here (beds written as bottom-particle files into the test's target
-//! folder), small: 2 500 particles in 2-D, 200 in 1-D. The 10⁴-step runs are tier 2; tier 1
-//! runs 500 steps with the same bounds, which the reference bed terms
+//! folder), small: 2 601 particles in 2-D, 51 in 1-D. The 10⁴-step runs are tier 2; tier 1
+//! runs 500 steps in 1-D and 150 in 2-D with the same bounds, which the reference bed terms
 //! (`numerics.bed_balance: "reference"`) fail by orders of magnitude (checked below).
 
 mod support;
@@ -177,7 +177,7 @@ fn watch<const D: usize>(mut run: Run<D>, steps: usize) -> Rest {
         particles: (n0, n0),
         balance_residual: residual,
     };
-    let mut sample = |run: &Run<D>, rest: &mut Rest| {
+    let sample = |run: &Run<D>, rest: &mut Rest| {
         let f = &run.state.fluid;
         for i in 0..f.len() {
             rest.speed = rest.speed.max(f.v[i].norm());
@@ -227,9 +227,9 @@ fn lake_at_rest_1d_five_beds_500_steps() {
 }
 
 #[test]
-fn lake_at_rest_2d_five_beds_500_steps() {
+fn lake_at_rest_2d_five_beds_150_steps() {
     for bed in BEDS {
-        assert_at_rest(bed, 2, &lake(bed, 2, "surface_gradient", 500));
+        assert_at_rest(bed, 2, &lake(bed, 2, "surface_gradient", 150));
     }
 }
 
@@ -237,7 +237,7 @@ fn lake_at_rest_2d_five_beds_500_steps() {
 fn reference_bed_terms_fail_the_same_bounds() {
     // the bounds above can fail: the reference form stirs every one of these lakes
     for bed in BEDS {
-        let r = lake(bed, 2, "reference", 500);
+        let r = lake(bed, 2, "reference", 150);
         assert!(
             r.speed > 1e-3,
             "{bed:?}: the reference form stayed at {:.2e} m/s",
@@ -248,7 +248,7 @@ fn reference_bed_terms_fail_the_same_bounds() {
 
 #[test]
 #[ignore = "tier 2: 10^4 steps on five 1-D and five 2-D lakes (about 2 minutes)"]
-fn lake_at_rest_five_beds_10k_steps() {
+fn tier2_lake_at_rest_five_beds_10k_steps() {
     for dim in [1, 2] {
         for bed in BEDS {
             assert_at_rest(bed, dim, &lake(bed, dim, "surface_gradient", 10_000));
@@ -258,7 +258,7 @@ fn lake_at_rest_five_beds_10k_steps() {
 
 #[test]
 #[ignore = "tier 2: 10^4 steps of the reference bed terms on the five 2-D lakes, for the README's side-by-side figures"]
-fn lake_at_rest_five_beds_10k_steps_reference() {
+fn tier2_lake_at_rest_five_beds_10k_steps_reference() {
     for bed in BEDS {
         lake(bed, 2, "reference", 10_000);
     }

@@ -36,9 +36,10 @@ fn lake_at_rest_1d_stays_at_rest() {
     let mut run = build1(&scene("lake-at-rest-1d"));
     let (vmax, smax, vdeep) = lake(&mut run, 10, 0.05);
     eprintln!("lake 1-D, 20 s: max speed {vmax:.2e} m/s (deeper than 5 cm: {vdeep:.2e}), max surface error {smax:.2e} m");
-    assert!(vmax < 0.04, "spurious speed {vmax}");
-    assert!(vdeep < 6e-3, "spurious speed in deep water {vdeep}");
-    assert!(smax < 2e-3, "surface moved by {smax} m");
+    // the well-balanced bed keeps it at round-off (the reference bed terms: 4 cm/s, 2 mm)
+    assert!(vmax < 1e-8, "spurious speed {vmax}");
+    assert!(vdeep < 1e-8, "spurious speed in deep water {vdeep}");
+    assert!(smax < 1e-9, "surface moved by {smax} m");
 }
 
 #[test]
@@ -46,7 +47,8 @@ fn lake_at_rest_2d_with_dry_island_stays_at_rest() {
     let mut run = build2(&scene("lake-at-rest-2d"));
     let (vmax, smax, vdeep) = lake(&mut run, 10, 0.05);
     eprintln!("lake 2-D, 10 s: max speed {vmax:.2e} m/s (deeper than 5 cm: {vdeep:.2e}), max surface error {smax:.2e} m");
-    assert!(vmax < 0.3, "spurious speed {vmax}");
-    assert!(vdeep < 0.05, "spurious speed in deep water {vdeep}");
-    assert!(smax < 4e-3, "surface moved by {smax} m");
+    // round-off with the well-balanced bed (the reference bed terms: 0.3 m/s, 4 mm)
+    assert!(vmax < 1e-8, "spurious speed {vmax}");
+    assert!(vdeep < 1e-8, "spurious speed in deep water {vdeep}");
+    assert!(smax < 1e-9, "surface moved by {smax} m");
 }

@@ -953,7 +953,11 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     let pi = stab.pi(rv.dot(&jump), r2, c_bar, h_bar, rho_bar);
                     if balanced {
                         // the pressure is −g∇η below; the pair keeps its stabilisation
-                        surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
+                        // the surface difference a pair can drive is limited by the water
+                        // present: a near-dry particle on a slope neither slides down its
+                        // full bed drop nor pushes deep water (0 at rest stays 0)
+                        let d_eta = (aj.eta - ai.eta).clamp(-ai.d, aj.d);
+                        surf.add(&rv, &gi, aj.vol, d_eta);
                         acc -= (gi + gj) * (0.5 * mj * pi);
                     } else {
                         acc -= mj

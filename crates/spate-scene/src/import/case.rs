@@ -244,6 +244,9 @@ impl<'a> Ctx<'a> {
                 },
                 h_coefficient: coef,
                 h_cap_factor: 100.0,
+                // the scene format's default (the balanced surface-gradient form), as in the
+                // hand-written scenes of jobs/; "reference" would reproduce the Fortran's terms
+                bed_balance: None,
             },
             time: TimeControl {
                 end,

@@ -14,8 +14,15 @@ use crate::CheckpointMeta;
 /// The 8 bytes every checkpoint starts with.
 pub const MAGIC: [u8; 8] = *b"SPATECK\0";
 
-/// The newest format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version this build writes and reads (it reads every version from 1).
+///
+/// * 1: the first format.
+/// * 2: the same header layout; the payload (the solver's state) may end with fields that
+///   version-1 payloads lack (the refinement ledger of particle splitting and merging). A
+///   version-1 payload decodes as a version-2 one whose trailing optional fields are absent,
+///   so version-1 files keep loading; a build that only knows version 1 refuses a version-2
+///   file ("upgrade spate") instead of silently dropping state it cannot represent.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Magic + format version + header length: frozen for every format version.
 pub(crate) const PREAMBLE_LEN: usize = 16;

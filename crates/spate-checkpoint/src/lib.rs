@@ -26,12 +26,16 @@
 //! rename and unlink error is returned; none is ignored. A crash at any point leaves either
 //! the previous set of checkpoints or the previous set plus the new one.
 //!
-//! # File format, version 1 (all integers little endian)
+//! # File format, versions 1 and 2 (all integers little endian)
+//!
+//! Both versions share this layout; version 2 only allows the payload to carry trailing
+//! state fields that version 1 lacks (see [`FORMAT_VERSION`]). Files are written as the
+//! newest version and every older version is read.
 //!
 //! | offset  | size | field |
 //! |--------:|-----:|-------|
 //! | 0       | 8    | magic `b"SPATECK\0"` (`53 50 41 54 45 43 4b 00`) |
-//! | 8       | 4    | format version, `u32` = 1 |
+//! | 8       | 4    | format version, `u32` (1 or 2) |
 //! | 12      | 4    | header length `H`, `u32`: bytes from offset 0 to the first payload byte, including the header CRC |
 //! | 16      | 2    | payload codec id, `u16`: 1 = bincode 2.0.1 via serde, standard config, fixed-width integers, little endian |
 //! | 18      | 2    | reserved, `u16` = 0 |
@@ -44,7 +48,7 @@
 //! | 82      | S    | solver version, UTF-8 |
 //! | 82+S    | 2    | model tag length `M`, `u16` |
 //! | 84+S    | M    | model tag, UTF-8 (dimension and model preset, e.g. `2d/av+muscl`) |
-//! | 84+S+M  | …    | reserved for fields appended later within version 1; skipped by readers |
+//! | 84+S+M  | …    | reserved for fields appended later within a version; skipped by readers |
 //! | H−4     | 4    | header CRC-32, `u32`, over bytes `0 .. H−4` |
 //! | H       | P    | payload, encoded with the codec named at offset 16 |
 //!

@@ -325,7 +325,7 @@ fn newer_format_is_refused_with_clear_message() {
     assert_eq!(
         err.to_string(),
         format!(
-            "checkpoint {} was written by format version 3 but this Spate reads up to version 1: upgrade spate",
+            "checkpoint {} was written by format version 3 but this Spate reads up to version 2: upgrade spate",
             newest.display()
         )
     );

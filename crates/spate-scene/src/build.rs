@@ -235,6 +235,8 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
                 Wall::End { at, normal, .. } => WallShape::End { at, normal },
             })
             .collect(),
+        // filled in by `solver_for`, which has the state's reference values
+        refinement: None,
     }
 }
 
@@ -534,14 +536,72 @@ fn flat_elevation(scene: &Scene) -> f64 {
 
 /// Build the solver for a state of this scene (fresh or loaded from a checkpoint).
 pub fn solver_for<const D: usize>(scene: &Scene, state: &State<D>) -> Solver<D> {
-    let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
+    // a refined run keeps its build-time h0_max in the state (splitting shrinks h0)
+    let h0_max = match &state.refinement {
+        Some(log) => log.initial_h0_max,
+        None => state.fluid.h0.iter().cloned().fold(0.0, f64::max),
+    };
     let friction = scene.friction.is_some()
         && match &state.bottom {
             Some(b) => b.manning.iter().any(|n| *n > 0.0),
             None => params(scene, 0.0).flat_manning > 0.0,
         };
     // the kill box margin is fixed from the initial h0 (stored in the state's h0 column)
-    Solver::new(params(scene, h0_max), friction, state)
+    let mut p = params(scene, h0_max);
+    p.refinement = refinement::<D>(scene, state);
+    Solver::new(p, friction, state)
+}
+
+/// The solver's refinement constants from the scene's section and the state's reference
+/// values (`None` without a `refinement` section).
+pub fn refinement<const D: usize>(
+    scene: &Scene,
+    state: &State<D>,
+) -> Option<spate_sph::Refinement> {
+    use spate_sph::refine::{vertex_weight, AreaBox, AreaLimits, MergeParams, SplitParams};
+    let spec = scene.refinement.as_ref()?;
+    let log = state.refinement.as_ref()?;
+    let limits = |ratio: Option<f64>, boxes: &[crate::format::AreaBoxSpec], default: f64| {
+        if boxes.is_empty() {
+            AreaLimits::Everywhere(ratio.unwrap_or(default))
+        } else {
+            AreaLimits::Boxes(
+                boxes
+                    .iter()
+                    .map(|b| AreaBox {
+                        min: b.min.clone(),
+                        max: b.max.clone(),
+                        ratio: b.area_ratio,
+                    })
+                    .collect(),
+            )
+        }
+    };
+    let split = spec.split.as_ref().map(|sp| {
+        let lv = vertex_weight::<D>(sp.eta, sp.alpha);
+        SplitParams {
+            eta: sp.eta,
+            alpha: sp.alpha,
+            limits: limits(sp.area_ratio, &sp.boxes, 0.9),
+            min_depth: sp.min_depth,
+            // generation cap as a mass floor: G splits of the lightest initial particle
+            min_mass: log.initial_min_mass * lv.powi(sp.max_generations as i32) * (1.0 - 1e-9),
+            vertex_weight: lv,
+        }
+    });
+    let merge = spec.merge.as_ref().map(|mp| MergeParams {
+        limits: limits(mp.area_ratio, &mp.boxes, 0.0),
+        min_depth: mp.min_depth,
+        max_mass: log.initial_max_mass * mp.max_mass_ratio * (1.0 + 1e-9),
+    });
+    Some(spate_sph::Refinement {
+        grid_origin: scene.domain.min.clone(),
+        grid_spacing: spec.grid_spacing.clone(),
+        grid_end: scene.domain.max.clone(),
+        split,
+        merge,
+        max_particles: spec.max_particles,
+    })
 }
 
 /// Build the initial state and its solver.
@@ -583,6 +643,12 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
     }
     let walls = walls::<D>(scene);
     let open = open_boundaries::<D>(scene, base, f.id.len() as u64)?;
+    // (largest h0, lightest and heaviest mass) at build time: the refinement's references
+    let f_stats = (
+        f.h0.iter().cloned().fold(0.0, f64::max),
+        f.mass.iter().cloned().fold(f64::INFINITY, f64::min),
+        f.mass.iter().cloned().fold(0.0, f64::max),
+    );
     let mut state = State {
         fluid: f,
         bottom,
@@ -595,6 +661,10 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         ledger: MassLedger::default(),
         initial_mass: 0.0,
         open,
+        refinement: scene.refinement.as_ref().map(|_| {
+            let m = &f_stats;
+            spate_sph::RefinementLog::new(m.0, m.1, m.2)
+        }),
     };
     let mut solver = solver_for(scene, &state);
     solver.initialise(&mut state);

@@ -36,6 +36,10 @@ pub struct Scene {
     /// open boundaries is what it was before they existed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub open_boundaries: Vec<OpenBoundarySpec>,
+    /// Variable resolution: particle splitting and merging. Omitted means none (and it is
+    /// then not written, so the canonical JSON and scene hash of older scenes are unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<RefinementSpec>,
     /// The water initially present.
     pub fluid: Vec<FluidRegion>,
     /// What to write.
@@ -553,4 +557,103 @@ impl Default for Output {
             plots: false,
         }
     }
+}
+
+/// Variable resolution (SCHEME.md §9): particles split where their area grows past a limit
+/// and (optionally) merge where it falls below one, on a refinement grid over the domain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefinementSpec {
+    /// Cell size of the refinement grid per axis (`dimension` values; the guide's
+    /// `dxx_ref, dyy_ref`). Limits apply per cell, decided by the cell centre.
+    pub grid_spacing: Vec<f64>,
+    /// Largest number of fluid particles the run may have; a split that would exceed it stops
+    /// the run with a clear error (exit 70). Default 2,000,000 (about 1.5 GB of state).
+    #[serde(default = "default_max_particles")]
+    pub max_particles: usize,
+    /// Splitting; omitted means none.
+    #[serde(default)]
+    pub split: Option<SplitSpec>,
+    /// Merging (coalescing); omitted means none.
+    #[serde(default)]
+    pub merge: Option<MergeSpec>,
+}
+
+fn default_max_particles() -> usize {
+    2_000_000
+}
+
+/// Splitting of a particle into a family: hexagon plus centre in 2-D (7 particles), centre
+/// plus two at `±ε h` in 1-D (3 particles).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitSpec {
+    /// ε: daughters' distance from the centre in units of the mother's h (guide: 0.4).
+    #[serde(default = "default_eta")]
+    pub eta: f64,
+    /// α: daughters' h as a fraction of the mother's (guide: 0.9).
+    #[serde(default = "default_alpha")]
+    pub alpha: f64,
+    /// Particles not deeper than this are not split (m; the guide's `dw_min_ref`).
+    #[serde(default)]
+    pub min_depth: f64,
+    /// Where there are no boxes: split when the area exceeds this fraction of the largest
+    /// initial particle area, everywhere (default 0.9). Not allowed together with `boxes`.
+    #[serde(default)]
+    pub area_ratio: Option<f64>,
+    /// Refinement boxes, each with its area ratio; a cell splits only if its centre lies
+    /// strictly inside a box. Omitted or empty: split everywhere with `area_ratio`.
+    #[serde(default)]
+    pub boxes: Vec<AreaBoxSpec>,
+    /// Generation cap: no daughter lighter than `λ_v^G` times the lightest initial particle
+    /// (λ_v = 0.1369 in 2-D, 0.2466 in 1-D for ε 0.4, α 0.9). Default 4.
+    #[serde(default = "default_generations")]
+    pub max_generations: u32,
+}
+
+fn default_eta() -> f64 {
+    0.4
+}
+fn default_alpha() -> f64 {
+    0.9
+}
+fn default_generations() -> u32 {
+    4
+}
+
+/// Merging (coalescing) of mutual-nearest pairs of small particles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MergeSpec {
+    /// Where there are no boxes: merge candidates have an area below this fraction of the
+    /// largest initial particle area, everywhere. Not allowed together with `boxes`.
+    #[serde(default)]
+    pub area_ratio: Option<f64>,
+    /// Merge boxes with their area ratio (cells decided by their centres, as for splitting).
+    #[serde(default)]
+    pub boxes: Vec<AreaBoxSpec>,
+    /// Particles not deeper than this are not merged (m).
+    #[serde(default)]
+    pub min_depth: f64,
+    /// No merged particle is heavier than this multiple of the heaviest initial particle
+    /// (default 1: merging never coarsens past the initial resolution).
+    #[serde(default = "default_mass_ratio")]
+    pub max_mass_ratio: f64,
+}
+
+fn default_mass_ratio() -> f64 {
+    1.0
+}
+
+/// A box of the refinement grid and its area ratio.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaBoxSpec {
+    /// Lower corner (`dimension` values).
+    pub min: Vec<f64>,
+    /// Upper corner.
+    pub max: Vec<f64>,
+    /// Area limit as a fraction of the largest initial particle area (the guide's "ratio",
+    /// 0.9 in its cases).
+    pub area_ratio: f64,
 }

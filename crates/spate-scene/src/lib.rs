@@ -77,6 +77,9 @@ impl Scene {
             Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
             Bed::Flat { .. } | Bed::File { .. } => {}
         }
+        if let Some(r) = &mut self.refinement {
+            r.grid_spacing.iter_mut().for_each(|g| *g *= factor);
+        }
         for b in &mut self.open_boundaries {
             match b {
                 OpenBoundarySpec::Segment {

@@ -440,6 +440,9 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
             }
         }
     }
+    if let Some(r) = &s.refinement {
+        refinement(&mut c, r, s, dim, dom_ok);
+    }
     let o = &s.output;
     if let Some(g) = &o.surfer_grid {
         if dim != 2 {
@@ -618,4 +621,129 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
         }
     }
     c.problems
+}
+
+/// The `refinement` section: grid, budget, split and merge limits and their boxes.
+fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: bool) {
+    let f = "refinement";
+    if c.len(&format!("{f}.grid_spacing"), &r.grid_spacing, dim) {
+        for (k, g) in r.grid_spacing.iter().enumerate() {
+            c.positive(format!("{f}.grid_spacing[{k}]"), *g);
+        }
+        if dom_ok && r.grid_spacing.iter().all(|g| *g > 0.0) {
+            let cells: f64 = (0..dim)
+                .map(|d| (s.domain.max[d] - s.domain.min[d]) / r.grid_spacing[d])
+                .product();
+            if cells > 1e12 {
+                c.fail(
+                    format!("{f}.grid_spacing"),
+                    &r.grid_spacing,
+                    "gives more than 10^12 refinement cells; use larger cells",
+                );
+            }
+        }
+    }
+    if r.max_particles == 0 {
+        c.fail(
+            format!("{f}.max_particles"),
+            r.max_particles,
+            "must be ≥ 1 (the largest number of particles splitting may make)",
+        );
+    }
+    if r.split.is_none() && r.merge.is_none() {
+        c.fail(
+            f,
+            "{}",
+            "must have `split`, `merge` or both (remove the section for a run without refinement)",
+        );
+    }
+    let boxes = |c: &mut Check, field: &str, boxes: &[AreaBoxSpec]| {
+        for (k, b) in boxes.iter().enumerate() {
+            let bf = format!("{field}.boxes[{k}]");
+            let ok = c.len(&format!("{bf}.min"), &b.min, dim) & c.len(&format!("{bf}.max"), &b.max, dim);
+            if ok && (0..dim).any(|d| b.min[d] >= b.max[d]) {
+                c.fail(
+                    format!("{bf}.max"),
+                    &b.max,
+                    "must be larger than min in every component",
+                );
+            }
+            if !(b.area_ratio.is_finite() && b.area_ratio > 0.0) {
+                c.fail(
+                    format!("{bf}.area_ratio"),
+                    b.area_ratio,
+                    "must be a finite number > 0 (the guide uses 0.9)",
+                );
+            }
+        }
+    };
+    let ratio_or_boxes = |c: &mut Check, field: &str, ratio: Option<f64>, n_boxes: usize| {
+        if let Some(a) = ratio {
+            if n_boxes > 0 {
+                c.fail(
+                    format!("{field}.area_ratio"),
+                    a,
+                    "must not be given together with boxes (each box has its own area_ratio)",
+                );
+            } else if !(a.is_finite() && a > 0.0) {
+                c.fail(format!("{field}.area_ratio"), a, "must be a finite number > 0");
+            }
+        }
+    };
+    let mut split_min_ratio = f64::INFINITY;
+    if let Some(sp) = &r.split {
+        let sf = format!("{f}.split");
+        if !(sp.eta.is_finite() && sp.eta > 0.0 && sp.eta < 1.0) {
+            c.fail(format!("{sf}.eta"), sp.eta, "must be in (0, 1); the guide suggests 0.4");
+        }
+        if !(sp.alpha.is_finite() && sp.alpha > 0.0 && sp.alpha <= 1.0) {
+            c.fail(format!("{sf}.alpha"), sp.alpha, "must be in (0, 1]; the guide suggests 0.9");
+        }
+        c.non_negative(format!("{sf}.min_depth"), sp.min_depth);
+        if sp.max_generations == 0 || sp.max_generations > 20 {
+            c.fail(
+                format!("{sf}.max_generations"),
+                sp.max_generations,
+                "must be between 1 and 20",
+            );
+        }
+        ratio_or_boxes(c, &sf, sp.area_ratio, sp.boxes.len());
+        boxes(c, &sf, &sp.boxes);
+        split_min_ratio = if sp.boxes.is_empty() {
+            sp.area_ratio.unwrap_or(0.9)
+        } else {
+            sp.boxes.iter().map(|b| b.area_ratio).fold(f64::INFINITY, f64::min)
+        };
+    }
+    if let Some(mp) = &r.merge {
+        let mf = format!("{f}.merge");
+        if mp.area_ratio.is_none() && mp.boxes.is_empty() {
+            c.fail(
+                format!("{mf}.area_ratio"),
+                "none",
+                "must be given (a fraction of the largest initial area, e.g. 0.2) or boxes must be",
+            );
+        }
+        ratio_or_boxes(c, &mf, mp.area_ratio, mp.boxes.len());
+        boxes(c, &mf, &mp.boxes);
+        c.non_negative(format!("{mf}.min_depth"), mp.min_depth);
+        if !(mp.max_mass_ratio.is_finite() && mp.max_mass_ratio > 0.0) {
+            c.fail(format!("{mf}.max_mass_ratio"), mp.max_mass_ratio, "must be a finite number > 0");
+        }
+        let merge_max_ratio = mp
+            .area_ratio
+            .into_iter()
+            .chain(mp.boxes.iter().map(|b| b.area_ratio))
+            .fold(0.0, f64::max);
+        // a merged pair has about twice the area: it must not be split again at once
+        if 2.0 * merge_max_ratio >= split_min_ratio {
+            c.fail(
+                format!("{mf}.area_ratio"),
+                merge_max_ratio,
+                &format!(
+                    "must be below half the smallest split area_ratio ({split_min_ratio}), or merged pairs would split again at once"
+                ),
+            );
+        }
+    }
 }

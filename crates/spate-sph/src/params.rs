@@ -59,4 +59,7 @@ pub struct Params {
     pub domain_max: Vec<f64>,
     /// The walls' exact geometry, which every drift is checked against (empty: no walls).
     pub wall_shapes: Vec<crate::walls::WallShape>,
+    /// Splitting and merging (variable resolution); `None`: no refinement code runs.
+    #[serde(default)]
+    pub refinement: Option<crate::refine::Refinement>,
 }

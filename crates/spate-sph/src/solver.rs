@@ -55,6 +55,18 @@ pub enum NumericalError {
         /// Its position.
         position: Vec<f64>,
     },
+    /// Splitting would take the run past its particle budget.
+    #[error("splitting at t = {time} s (step {step}) would make {wanted} particles, more than the budget of {max_particles} (refinement.max_particles in the scene: raise it, coarsen the refinement boxes or lower max_generations)")]
+    ParticleBudget {
+        /// Particles the split would have left.
+        wanted: usize,
+        /// The budget.
+        max_particles: usize,
+        /// Simulated time.
+        time: f64,
+        /// Step number.
+        step: u64,
+    },
     /// No fluid particle is left in the run.
     #[error("no fluid particle is left at t = {time} s (step {step})")]
     NoParticles {
@@ -102,6 +114,15 @@ pub struct StepReport {
     pub left: u32,
     /// Particles whose drift crossed a wall this step, turned back in front of it.
     pub wall_returns: u32,
+    /// Fluid particles at the end of the step.
+    pub particles: usize,
+    /// Particles split this step (each adds 6 in 2-D, 2 in 1-D).
+    pub splits: u32,
+    /// Merges this step (each removes one particle).
+    pub merges: u32,
+    /// Smallest `r_ij/h_i` of this step's split daughters to any neighbour (pairing
+    /// monitor); `None` on steps without splits.
+    pub split_min_pair_over_h: Option<f64>,
     /// `Some(k)` when the step ended exactly on output time `k·interval`.
     pub output: Option<u64>,
     /// Whether the end time was reached.
@@ -350,6 +371,17 @@ fn rebuild_open_grid<const D: usize, const OPEN: bool>(sc: &mut Scratch<D>, st: 
     }
 }
 
+/// Base mass of particle `i`'s wall ghosts: its own mass, or in a refined run the mass of a
+/// lattice particle at its own resolution ([`crate::refine::ghost_base_mass`]).
+#[inline(always)]
+fn ghost_mass<const D: usize>(p: &Params, f: &crate::state::Fluid<D>, i: usize) -> f64 {
+    if p.refinement.is_some() {
+        crate::refine::ghost_base_mass(f, i, p.h_coefficient)
+    } else {
+        f.mass[i]
+    }
+}
+
 /// Per-particle constants of the acceleration sweep.
 struct Aux<const D: usize> {
     k: Scaled,
@@ -470,7 +502,7 @@ fn init_impl<
                     &f.v[i],
                     h,
                     h,
-                    f.mass[i],
+                    ghost_mass(p, f, i),
                     p.h_coefficient,
                     |r, _, mg| {
                         s += mg * w::<D>(r.norm(), h);
@@ -493,6 +525,13 @@ fn init_impl<
     }
     finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
     st.initial_mass = st.total_mass();
+    if let Some(log) = st.refinement.as_mut() {
+        // A_max,0: the largest particle area after initialisation (SCHEME.md §9.1)
+        let f = &st.fluid;
+        log.reference_area = (0..f.len())
+            .map(|i| f.mass[i] / f.rho[i])
+            .fold(0.0, f64::max);
+    }
 }
 
 #[allow(clippy::too_many_lines)]
@@ -542,7 +581,7 @@ fn step_impl<
                     &f.v[i],
                     f.h[i],
                     f.h0[i],
-                    f.mass[i],
+                    ghost_mass(p, f, i),
                     p.h_coefficient,
                     |r, _, _| {
                         let vr = f.v[i].dot(&r).abs();
@@ -719,7 +758,7 @@ fn step_impl<
                     &vi,
                     hi,
                     f.h0[i],
-                    f.mass[i],
+                    ghost_mass(p, f, i),
                     p.h_coefficient,
                     |r, vg, mg| {
                         let r2 = r.norm_squared();
@@ -891,6 +930,24 @@ fn step_impl<
         st.fluid.retain(&keep);
         retain_vec(&mut rho_pred, &keep);
     }
+    // ---- 4b. variable resolution: split, then merge (new particles appended in order) --
+    let (mut families, mut splits, mut merges) = (Vec::new(), 0u32, 0u32);
+    if let Some(rf) = p.refinement.as_ref() {
+        obs.enter(Stage::Refinement);
+        (families, splits, merges) =
+            refine_particles(rf, p, st, &mut rho_pred).map_err(|e| {
+                NumericalError::ParticleBudget {
+                    wanted: e.wanted,
+                    max_particles: e.max_particles,
+                    time: st.time,
+                    step: st.step,
+                }
+            })?;
+        if splits > 0 || merges > 0 {
+            sc.lists = None; // particles added or indices shifted
+        }
+        obs.enter(Stage::Integrate);
+    }
     if BED {
         obs.enter(Stage::Bed);
         let lost = interpolate_bed(sc, st);
@@ -905,6 +962,7 @@ fn step_impl<
             removed += lost.len() as u32;
             st.fluid.retain(&keep);
             retain_vec(&mut rho_pred, &keep);
+            crate::refine::retain_families(&mut families, &keep);
         }
     }
     if st.fluid.is_empty() {
@@ -920,7 +978,40 @@ fn step_impl<
         sc.lists = None; // indices shifted
     }
     obs.enter(Stage::Density);
-    let (nr_max, nr_fail) = density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr, obs);
+    let (nr_max, nr_fail) = if nr && p.refinement.is_some() {
+        // scatter form, Jacobi fixed point (SCHEME.md §3.6)
+        let lists = sc.lists.take();
+        // disjoint borrows: the walls and buffers are read, the fluid is written
+        let walls = if WALLS {
+            st.walls.as_ref().zip(sc.wall_grid.as_ref())
+        } else {
+            None
+        };
+        let open = if OPEN {
+            st.open.as_ref().zip(sc.open_grid.as_ref())
+        } else {
+            None
+        };
+        let (lists, passes, fails) = crate::refine::scatter_density(
+            &mut st.fluid,
+            lists,
+            &rho_pred,
+            walls,
+            open,
+            p.h_coefficient,
+            p.nr_tolerance,
+            p.nr_max_iterations,
+        );
+        sc.lists = Some(lists);
+        (passes, fails)
+    } else {
+        density_solve::<D, WALLS, OPEN>(sc, p, st, &rho_pred, nr, obs)
+    };
+    if !families.is_empty() {
+        obs.enter(Stage::Refinement);
+        crate::refine::correct_velocities(&families, &mut st.fluid, p.rho_w);
+        obs.enter(Stage::Density);
+    }
     if OPEN {
         obs.enter(Stage::OpenBoundaries);
         let fl = &st.fluid;
@@ -931,6 +1022,13 @@ fn step_impl<
     }
     obs.enter(Stage::Gradients);
     finish_density::<D, S, MUSCL, WALLS, OPEN>(sc, p, st);
+    let split_min_pair_over_h = if families.is_empty() {
+        None
+    } else {
+        let members: Vec<usize> = families.iter().flat_map(|f| f.members.clone()).collect();
+        let lists = sc.lists.as_ref().expect("density solve leaves lists");
+        crate::refine::min_pair_over_h(&st.fluid, lists, &members)
+    };
 
     // ---- 6. time, counters, checks ---------------------------------------------------
     obs.enter(Stage::Checks);
@@ -946,6 +1044,10 @@ fn step_impl<
         entered: exchange.entered,
         left: exchange.left,
         wall_returns,
+        particles: st.fluid.len(),
+        splits,
+        merges,
+        split_min_pair_over_h,
         output: None,
         finished: false,
     };
@@ -963,6 +1065,26 @@ fn step_impl<
     }
     check_finite(st)?;
     Ok(report)
+}
+
+/// Split, then merge (SCHEME.md §9); returns this step's families and the counts.
+#[allow(clippy::type_complexity)]
+fn refine_particles<const D: usize>(
+    rf: &crate::refine::Refinement,
+    p: &Params,
+    st: &mut State<D>,
+    rho_pred: &mut Vec<f64>,
+) -> Result<(Vec<crate::refine::Family<D>>, u32, u32), crate::refine::BudgetExceeded> {
+    let mut families = crate::refine::split(rf, p.rho_w, st, rho_pred)?;
+    let splits = families.len() as u32;
+    let mut busy = vec![false; st.fluid.len()];
+    for fam in &families {
+        for &k in &fam.members {
+            busy[k] = true;
+        }
+    }
+    let merges = crate::refine::merge(rf, p.rho_w, st, rho_pred, &busy, &mut families);
+    Ok((families, splits, merges))
 }
 
 fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
@@ -1175,7 +1297,7 @@ fn finish_density<
                     &f.v[i],
                     h,
                     f.h0[i],
-                    f.mass[i],
+                    ghost_mass(p, f, i),
                     p.h_coefficient,
                     |r, _, mg| {
                         let r = r.norm();

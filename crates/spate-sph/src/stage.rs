@@ -34,11 +34,14 @@ pub enum Stage {
     OpenBoundaries,
     /// Time and counters, and the check that every value is finite.
     Checks,
+    /// Splitting and merging of particles (variable resolution) and the family velocity
+    /// correction.
+    Refinement,
 }
 
 impl Stage {
     /// Every stage, in the order of [`Stage::index`].
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 10] = [
         Stage::TimeStep,
         Stage::Neighbours,
         Stage::Bed,
@@ -48,6 +51,7 @@ impl Stage {
         Stage::Gradients,
         Stage::OpenBoundaries,
         Stage::Checks,
+        Stage::Refinement,
     ];
 
     /// Number of stages (the length of [`Stage::ALL`]).
@@ -70,6 +74,7 @@ impl Stage {
             Stage::Gradients => "gradients",
             Stage::OpenBoundaries => "open boundaries",
             Stage::Checks => "checks",
+            Stage::Refinement => "refinement",
         }
     }
 }
@@ -161,12 +166,14 @@ mod tests {
             domain_min: vec![-5.0],
             domain_max: vec![125.0],
             wall_shapes: Vec::new(),
+            refinement: None,
         };
         let mut st = State {
             fluid: f,
             bottom: None,
             walls: None,
             open: None,
+            refinement: None,
             flat_elevation: 0.0,
             time: 0.0,
             step: 0,

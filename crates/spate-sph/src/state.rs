@@ -227,12 +227,23 @@ pub struct State<const D: usize> {
     /// existed end before it and load with `None`.
     #[serde(default, deserialize_with = "crate::open::tolerant_tail")]
     pub open: Option<crate::open::OpenBoundaries<D>>,
+    /// Splitting/merging reference values and ledger; `None` when the scene has no
+    /// refinement. Read tolerantly like `open`: checkpoints of format version 1 end before it.
+    #[serde(default, deserialize_with = "crate::open::tolerant_tail")]
+    pub refinement: Option<crate::refine::RefinementLog>,
 }
 
 impl<const D: usize> State<D> {
     /// Total mass of the fluid particles still in the run.
     pub fn total_mass(&self) -> f64 {
         self.fluid.mass.iter().sum()
+    }
+
+    /// Mass the splits and merges added by rounding (zero up to round-off; 0 without refinement).
+    pub fn refinement_residual(&self) -> f64 {
+        self.refinement
+            .as_ref()
+            .map_or(0.0, |r| r.split_residual + r.merge_residual)
     }
 
     /// Depth `d = ρ/ρw` of particle `i`.

@@ -820,14 +820,23 @@ impl<'a, const D: usize> Driver<'a, D> {
             .open
             .as_ref()
             .map_or((0.0, 0.0), |o| (o.entered.0, o.left.0));
-        let flows = if state.open.is_some() {
+        let mut flows = if state.open.is_some() {
             format!(", open boundaries: {entered_mass:.4e} kg in, {left_mass:.4e} kg out")
         } else {
             String::new()
         };
+        // splitting and merging so far (0 without refinement), and their rounding in the ledger
+        let (splits, merges) = state
+            .refinement
+            .as_ref()
+            .map_or((0, 0), |r| (r.splits, r.merges));
+        let refinement_residual = state.refinement_residual();
+        if state.refinement.is_some() {
+            flows.push_str(&format!(", {splits} splits, {merges} merges so far"));
+        }
         info!(target: EV, event = "progress", step = state.step, time = state.time, end_time, dt,
             particles = particles as u64, mass, removed_mass = state.ledger.removed_mass(),
-            entered_mass, left_mass,
+            entered_mass, left_mass, splits, merges, refinement_residual,
             rate, steps_per_s = dsteps as f64 / wall, eta_s, budget_left_s,
             "step {} t = {:.4} / {end_time} s ({:.1} %), dt = {dt:.3e} s, {particles} particles, {:.3e} particle-steps/s, ETA {}{flows}",
             state.step, state.time, 100.0 * state.time / end_time, rate,

@@ -1,0 +1,662 @@
+//! Variable resolution: particle splitting (SCHEME.md §9.1–9.2) and merging (§9.3).
+//!
+//! **Splitting.** After the drift, a particle whose area `A = m/ρ` exceeds the limit of the
+//! refinement cell it is in (and whose depth exceeds `min_depth`) is replaced by a family: in
+//! 2-D the mother stays at `x` as the centre daughter and six daughters sit on a hexagon of
+//! radius `ε h` turned to the flow direction; in 1-D two daughters sit at `x ± ε h`. Every
+//! daughter gets `h = α h`, `h0 = α h0` (ρ0 unchanged), the mother's velocity and predicted
+//! density. Masses are `λ_v m` for each vertex and `λ_c m = (1 − nλ_v) m` for the centre, so a
+//! split conserves mass exactly up to one rounding (recorded in the ledger as
+//! [`RefinementLog::split_residual`]). The weight `λ_v` is the one that makes the daughters'
+//! kernel sum closest (least squares over the plane or the line) to the mother's:
+//! [`vertex_weight`]; for ε = 0.4, α = 0.9 in 2-D it is the reference's 0.136882.
+//! After that step's density solve the family's velocities are corrected so that each member
+//! carries the same unit discharge and the family's `Σ d v A` (its momentum / ρw) is the
+//! mother's ([`correct_velocities`]).
+//!
+//! New particles are appended in mother-index order, so the arrays (and the bits) do not
+//! depend on the thread count. Their ids count up from [`RefinementLog::next_id`] (from
+//! 2⁴⁰, so they never meet build-time or open-boundary ids).
+//!
+//! **Bounds.** A particle is not split when its vertex daughters would be lighter than the
+//! mass floor (`min_mass`; the scene's `max_generations` sets it to `λ_v^G` times the
+//! lightest initial particle), so splitting cannot run away; a split that would take the run
+//! past its particle budget (`max_particles`) stops the run with [`BudgetExceeded`].
+//!
+//! **Merging.** Particles whose area is below the merge limit of their cell pair up when each
+//! is the other's nearest such particle within `2h`; the pair becomes one particle at the
+//! mass-weighted centre with the mass-weighted velocity and an `h` from matching its self
+//! density to the pair's kernel sum there ([`merged_h`]). The merged particle takes the lower
+//! index; the other is removed. A merged mass is never above `max_mass`, and particles split
+//! in the same step do not merge.
+//!
+//! **Density.** With refinement on, the depth comes from the scatter form (each neighbour's
+//! kernel with its own `h`) iterated as a global Jacobi fixed point (SCHEME.md §3.6):
+//! [`scatter_density`].
+
+use crate::kernel::{h_pow, sigma, w, w0};
+use crate::neighbours::{CellGrid, NeighbourLists};
+use crate::open::OpenBoundaries;
+use crate::state::{Fluid, State, Vector};
+use crate::walls::Walls;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// An axis-aligned box of the refinement grid and the area ratio it imposes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AreaBox {
+    /// Lower corner (`D` components).
+    pub min: Vec<f64>,
+    /// Upper corner (`D` components).
+    pub max: Vec<f64>,
+    /// Limit on the particle area as a fraction of the reference area (largest initial area).
+    pub ratio: f64,
+}
+
+/// Where on the refinement grid an area limit applies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum AreaLimits {
+    /// The same ratio everywhere in the domain (a flood does not know where it will go).
+    Everywhere(f64),
+    /// Only in cells whose centres lie strictly inside a box (the smallest ratio wins where
+    /// boxes overlap); no limit elsewhere.
+    Boxes(Vec<AreaBox>),
+}
+
+/// Splitting constants.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SplitParams {
+    /// ε: distance of the vertex daughters from the centre, in units of the mother's `h`.
+    pub eta: f64,
+    /// α: the daughters' `h` and `h0` as a fraction of the mother's.
+    pub alpha: f64,
+    /// Area limits (ratios of the reference area).
+    pub limits: AreaLimits,
+    /// Particles not deeper than this are not split (m).
+    pub min_depth: f64,
+    /// A particle is not split when its vertex daughters would be lighter than this (kg).
+    pub min_mass: f64,
+    /// λ_v from [`vertex_weight`] for `eta`, `alpha` and the dimension.
+    pub vertex_weight: f64,
+}
+
+/// Merging constants.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MergeParams {
+    /// Area limits below which particles are merge candidates (ratios of the reference area).
+    pub limits: AreaLimits,
+    /// Particles not deeper than this are not merged (m).
+    pub min_depth: f64,
+    /// No merged particle is heavier than this (kg).
+    pub max_mass: f64,
+}
+
+/// The refinement of a run: splitting and/or merging on a grid over the domain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Refinement {
+    /// Origin of the refinement grid (the domain's lower corner).
+    pub grid_origin: Vec<f64>,
+    /// Cell size of the refinement grid per axis.
+    pub grid_spacing: Vec<f64>,
+    /// Upper corner of the gridded region (the domain's upper corner); no refinement outside.
+    pub grid_end: Vec<f64>,
+    /// Splitting, if on.
+    pub split: Option<SplitParams>,
+    /// Merging, if on.
+    pub merge: Option<MergeParams>,
+    /// Largest number of fluid particles the run may have.
+    pub max_particles: usize,
+}
+
+/// The refinement's part of the state: reference values and the ledger of splits and merges.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefinementLog {
+    /// Reference area `A_max,0`: the largest particle area after initialisation.
+    pub reference_area: f64,
+    /// Largest `h0` at build time (fixes the kill-box margin for resumed runs).
+    pub initial_h0_max: f64,
+    /// Lightest particle at build time (base of the generation cap).
+    pub initial_min_mass: f64,
+    /// Heaviest particle at build time (base of the merged-mass ceiling).
+    pub initial_max_mass: f64,
+    /// Number of particles split so far.
+    pub splits: u64,
+    /// Number of merges so far (each removes one particle).
+    pub merges: u64,
+    /// Σ over splits of `m − Σ daughters` (rounding only; the ledger keeps it so the mass
+    /// balance is exact).
+    pub split_residual: f64,
+    /// Σ over merges of `m_a + m_b − m_M` (rounding only).
+    pub merge_residual: f64,
+    /// Id of the next particle made by splitting or merging.
+    pub next_id: u64,
+}
+
+impl RefinementLog {
+    /// A fresh log for a state about to be initialised.
+    pub fn new(initial_h0_max: f64, initial_min_mass: f64, initial_max_mass: f64) -> Self {
+        RefinementLog {
+            initial_h0_max,
+            initial_min_mass,
+            initial_max_mass,
+            next_id: 1 << 40,
+            ..Default::default()
+        }
+    }
+}
+
+/// A split that would take the run beyond its particle budget.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BudgetExceeded {
+    /// Particles the split would leave.
+    pub wanted: usize,
+    /// The budget.
+    pub max_particles: usize,
+}
+
+/// Number of vertex daughters in `D` dimensions.
+pub const fn vertex_count<const D: usize>() -> usize {
+    if D == 1 {
+        2
+    } else {
+        6
+    }
+}
+
+/// Offsets of the vertex daughters in units of `ε h`: a hexagon turned to the flow direction
+/// `θ_v` (SCHEME.md §9.2) in 2-D, `±1` in 1-D.
+fn vertex_offsets<const D: usize>(v: &Vector<D>) -> [Vector<D>; 6] {
+    let mut out = [Vector::<D>::zeros(); 6];
+    if D == 1 {
+        out[0][0] = -1.0;
+        out[1][0] = 1.0;
+        return out;
+    }
+    let theta = if v[0].abs() > 1e-3 || v[1].abs() > 1e-3 {
+        v[1].atan2(v[0])
+    } else {
+        0.0
+    };
+    for (k, o) in out.iter_mut().enumerate() {
+        let a = theta + k as f64 * std::f64::consts::FRAC_PI_3;
+        o[0] = a.cos();
+        o[1] = a.sin();
+    }
+    out
+}
+
+/// The vertex weight λ_v that minimises `∫ (W(x, h) − λ_c W(x, αh) − λ_v Σ_k W(x − x_k, αh))² dx`
+/// with `λ_c = 1 − nλ_v` (exact mass), by midpoint quadrature on a fine grid (units of h).
+///
+/// This is Vacondio et al.'s optimisation with the mass constraint built in; in 2-D with
+/// ε = 0.4, α = 0.9 it gives the reference's λ_v = 0.136882 (checked in the tests). In 1-D
+/// (daughters at ±εh) it gives λ_v = [`vertex_weight`]`::<1>(0.4, 0.9)` ≈ 0.2466 (test).
+pub fn vertex_weight<const D: usize>(eta: f64, alpha: f64) -> f64 {
+    let offsets = vertex_offsets::<D>(&Vector::<D>::zeros());
+    let n = vertex_count::<D>();
+    let (mut ab, mut bb) = (0.0, 0.0);
+    let half = 2.0 + eta; // every kernel vanishes beyond this
+    let mut eval = |x: Vector<D>| {
+        let wm = w::<D>(x.norm(), 1.0);
+        let wc = w::<D>(x.norm(), alpha);
+        let wv: f64 = offsets[..n]
+            .iter()
+            .map(|o| w::<D>((x - o * eta).norm(), alpha))
+            .sum();
+        let a = wm - wc;
+        let b = wv - n as f64 * wc;
+        ab += a * b;
+        bb += b * b;
+    };
+    if D == 1 {
+        let m = 20_000;
+        let dx = 2.0 * half / m as f64;
+        for i in 0..m {
+            let mut x = Vector::<D>::zeros();
+            x[0] = -half + (i as f64 + 0.5) * dx;
+            eval(x);
+        }
+    } else {
+        let m = 800;
+        let dx = 2.0 * half / m as f64;
+        for i in 0..m {
+            for j in 0..m {
+                let mut x = Vector::<D>::zeros();
+                x[0] = -half + (i as f64 + 0.5) * dx;
+                x[1] = -half + (j as f64 + 0.5) * dx;
+                eval(x);
+            }
+        }
+    }
+    ab / bb
+}
+
+/// Smoothing length of a merged particle: `m_M W(0, h_M) = Σ_{k=a,b} m_k W(|x_M − x_k|, h_k)`,
+/// i.e. `h_M = (σ_D m_M / S)^(1/D)` with `σ_2 = 10/(7π)`, `σ_1 = 2/3` (the kernel's own
+/// normalisation; PySPH writes 7π/10 in 2-D, which is not its kernel's constant).
+pub fn merged_h<const D: usize>(m_m: f64, sum: f64) -> f64 {
+    let t = sigma::<D>() * m_m / sum;
+    if D == 1 {
+        t
+    } else {
+        t.sqrt()
+    }
+}
+
+impl Refinement {
+    /// The cell centre of the refinement grid holding `x`, or `None` outside the grid.
+    fn cell_centre<const D: usize>(&self, x: &Vector<D>) -> Option<Vector<D>> {
+        let mut c = Vector::<D>::zeros();
+        for d in 0..D {
+            let (o, s, e) = (self.grid_origin[d], self.grid_spacing[d], self.grid_end[d]);
+            if !(x[d] > o && x[d] < e) {
+                return None;
+            }
+            let k = ((x[d] - o) / s).floor();
+            c[d] = o + (k + 0.5) * s;
+        }
+        Some(c)
+    }
+
+    /// The area-ratio limit at `x` for `limits` (`None`: no limit there).
+    fn ratio_at<const D: usize>(&self, limits: &AreaLimits, x: &Vector<D>) -> Option<f64> {
+        let c = self.cell_centre(x)?;
+        match limits {
+            AreaLimits::Everywhere(r) => Some(*r),
+            AreaLimits::Boxes(boxes) => boxes
+                .iter()
+                .filter(|b| (0..D).all(|d| c[d] > b.min[d] && c[d] < b.max[d]))
+                .map(|b| b.ratio)
+                .reduce(f64::min),
+        }
+    }
+}
+
+/// One family made by a split this step: the centre first, then the vertices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Family<const D: usize> {
+    /// Indices of the members (centre first).
+    pub members: Vec<usize>,
+    /// The mother's mass before the split.
+    pub mass: f64,
+    /// The mother's velocity `v^{n+1}`.
+    pub v: Vector<D>,
+    /// The mother's velocity `v^{n+1/2}`.
+    pub v_half: Vector<D>,
+}
+
+/// Split every particle that exceeds its cell's area limit; daughters are appended in
+/// mother-index order and `rho_pred` (the predicted densities) grows with them. Returns the
+/// families made, or the budget error (then the state is unchanged).
+pub fn split<const D: usize>(
+    r: &Refinement,
+    rho_w: f64,
+    st: &mut State<D>,
+    rho_pred: &mut Vec<f64>,
+) -> Result<Vec<Family<D>>, BudgetExceeded> {
+    let Some(sp) = r.split.as_ref() else {
+        return Ok(Vec::new());
+    };
+    let Some(log) = st.refinement.as_mut() else {
+        return Ok(Vec::new());
+    };
+    let f = &st.fluid;
+    let a_ref = log.reference_area;
+    let lv = sp.vertex_weight;
+    let mothers: Vec<usize> = (0..f.len())
+        .into_par_iter()
+        .filter(|&i| {
+            let rho = f.rho[i];
+            if rho / rho_w <= sp.min_depth || f.mass[i] * lv < sp.min_mass {
+                return false;
+            }
+            match r.ratio_at(&sp.limits, &f.x[i]) {
+                Some(ratio) => f.mass[i] / rho > ratio * a_ref,
+                None => false,
+            }
+        })
+        .collect();
+    if mothers.is_empty() {
+        return Ok(Vec::new());
+    }
+    let nv = vertex_count::<D>();
+    let wanted = f.len() + nv * mothers.len();
+    if wanted > r.max_particles {
+        return Err(BudgetExceeded {
+            wanted,
+            max_particles: r.max_particles,
+        });
+    }
+    let fl = &mut st.fluid;
+    let mut families = Vec::with_capacity(mothers.len());
+    for &i in &mothers {
+        let m = fl.mass[i];
+        let mv = lv * m;
+        let mc = m - nv as f64 * mv;
+        let mut sum = mc;
+        for _ in 0..nv {
+            sum += mv;
+        }
+        log.split_residual += m - sum;
+        log.splits += 1;
+        let (x, v, vh) = (fl.x[i], fl.v[i], fl.v_half[i]);
+        let (h, h0, rho0) = (fl.h[i], fl.h0[i], fl.rho0[i]);
+        let rho = fl.rho[i];
+        fl.mass[i] = mc;
+        fl.h[i] = sp.alpha * h;
+        fl.h0[i] = sp.alpha * h0;
+        let mut members = Vec::with_capacity(nv + 1);
+        members.push(i);
+        for o in &vertex_offsets::<D>(&v)[..nv] {
+            members.push(fl.len());
+            fl.push_particle(log.next_id, x + o * (sp.eta * h), v, vh, mv, rho, sp.alpha * h0);
+            log.next_id += 1;
+            let k = fl.len() - 1;
+            fl.rho0[k] = rho0;
+            fl.h[k] = sp.alpha * h;
+            copy_derived(fl, i, k);
+            rho_pred.push(rho_pred[i]);
+        }
+        families.push(Family {
+            members,
+            mass: m,
+            v,
+            v_half: vh,
+        });
+    }
+    Ok(families)
+}
+
+/// Give particle `k` the derived per-particle values of `i` (α, bed fields, gradients), so it
+/// starts from its mother's; the solver recomputes them before they matter.
+fn copy_derived<const D: usize>(f: &mut Fluid<D>, i: usize, k: usize) {
+    fn cp<T: Copy>(v: &mut [T], i: usize, k: usize) {
+        if v.len() > k {
+            v[k] = v[i];
+        }
+    }
+    cp(&mut f.alpha, i, k);
+    cp(&mut f.bed, i, k);
+    cp(&mut f.bed_grad, i, k);
+    cp(&mut f.bed_hess, i, k);
+    cp(&mut f.manning, i, k);
+    cp(&mut f.grad_v, i, k);
+    cp(&mut f.grad_d, i, k);
+}
+
+/// Follow a removal (`keep[i]` false: removed) in the families' indices; removed members
+/// leave their family.
+pub fn retain_families<const D: usize>(families: &mut [Family<D>], keep: &[bool]) {
+    let mut new_index = vec![usize::MAX; keep.len()];
+    let mut k = 0;
+    for (i, &kp) in keep.iter().enumerate() {
+        if kp {
+            new_index[i] = k;
+            k += 1;
+        }
+    }
+    for fam in families.iter_mut() {
+        // a family whose centre is gone loses its reference depth: it is dropped from the
+        // correction (its members keep the mother's velocity)
+        if !keep[fam.members[0]] {
+            fam.members.clear();
+            continue;
+        }
+        fam.members.retain(|&i| keep[i]);
+        for i in fam.members.iter_mut() {
+            *i = new_index[*i];
+        }
+    }
+}
+
+/// The per-family velocity correction after the density solve (SCHEME.md §9.2):
+/// `c_A = (m_mother/(ρw d_c)) / Σ_k m_k/ρ_k`, `v_k = c_A (d_c/d_k) v_mother` for `v^{n+1}` and
+/// `v^{n+1/2}`. Every member then carries the same unit discharge `d v` and the family's
+/// `Σ d_k v_k A_k = m_mother v_mother/ρw`.
+pub fn correct_velocities<const D: usize>(families: &[Family<D>], f: &mut Fluid<D>, rho_w: f64) {
+    for fam in families {
+        let Some(&c) = fam.members.first() else {
+            continue;
+        };
+        let d_c = f.rho[c] / rho_w;
+        let area: f64 = fam.members.iter().map(|&k| f.mass[k] / f.rho[k]).sum();
+        let c_a = (fam.mass / (rho_w * d_c)) / area;
+        for &k in &fam.members {
+            let s = c_a * d_c / (f.rho[k] / rho_w);
+            f.v[k] = fam.v * s;
+            f.v_half[k] = fam.v_half * s;
+        }
+    }
+}
+
+/// Merge mutual-nearest pairs of small particles (see the module documentation). `busy[i]`
+/// marks particles that may not merge this step (just split). `rho_pred` follows the
+/// particle arrays. Returns the number of merges.
+pub fn merge<const D: usize>(
+    r: &Refinement,
+    rho_w: f64,
+    st: &mut State<D>,
+    rho_pred: &mut Vec<f64>,
+    busy: &[bool],
+    families: &mut [Family<D>],
+) -> u32 {
+    let Some(mp) = r.merge.as_ref() else {
+        return 0;
+    };
+    let Some(log) = st.refinement.as_mut() else {
+        return 0;
+    };
+    let f = &st.fluid;
+    let a_ref = log.reference_area;
+    let n = f.len();
+    let cand: Vec<bool> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if busy.get(i).copied().unwrap_or(false) || f.rho[i] / rho_w <= mp.min_depth {
+                return false;
+            }
+            match r.ratio_at(&mp.limits, &f.x[i]) {
+                Some(ratio) => f.mass[i] / f.rho[i] < ratio * a_ref,
+                None => false,
+            }
+        })
+        .collect();
+    let idx: Vec<usize> = (0..n).filter(|&i| cand[i]).collect();
+    if idx.len() < 2 {
+        return 0;
+    }
+    let pts: Vec<Vector<D>> = idx.iter().map(|&i| f.x[i]).collect();
+    let hmax = idx.iter().map(|&i| f.h[i]).fold(0.0, f64::max);
+    let grid = CellGrid::build(&pts, 2.0 * hmax);
+    // nearest candidate within 2h (ties: lower index), independent per particle
+    let nearest: Vec<usize> = (0..idx.len())
+        .into_par_iter()
+        .map(|a| {
+            let i = idx[a];
+            let reach = 2.0 * f.h[i];
+            let mut best = (f64::INFINITY, usize::MAX);
+            grid.for_each_candidate(&pts[a], reach, |b| {
+                if b == a {
+                    return;
+                }
+                let j = idx[b];
+                let r2 = (f.x[i] - f.x[j]).norm_squared();
+                if r2 < reach * reach
+                    && f.mass[i] + f.mass[j] <= mp.max_mass
+                    && (r2 < best.0 || (r2 == best.0 && b < best.1))
+                {
+                    best = (r2, b);
+                }
+            });
+            best.1
+        })
+        .collect();
+    let mut keep = vec![true; n];
+    let mut merges = 0u32;
+    let fl = &mut st.fluid;
+    for a in 0..idx.len() {
+        let b = nearest[a];
+        if b == usize::MAX || b <= a || nearest[b] != a {
+            continue;
+        }
+        let (i, j) = (idx[a], idx[b]);
+        let (ma, mb) = (fl.mass[i], fl.mass[j]);
+        let m = ma + mb;
+        let x = (fl.x[i] * ma + fl.x[j] * mb) / m;
+        let sum = ma * w::<D>((x - fl.x[i]).norm(), fl.h[i]) + mb * w::<D>((x - fl.x[j]).norm(), fl.h[j]);
+        let h = merged_h::<D>(m, sum);
+        let rho = (rho_pred[i] * ma + rho_pred[j] * mb) / m;
+        fl.v[i] = (fl.v[i] * ma + fl.v[j] * mb) / m;
+        fl.v_half[i] = (fl.v_half[i] * ma + fl.v_half[j] * mb) / m;
+        fl.x[i] = x;
+        fl.mass[i] = m;
+        fl.rho[i] = (fl.rho[i] * ma + fl.rho[j] * mb) / m;
+        fl.h[i] = h;
+        fl.h0[i] = h;
+        fl.rho0[i] = rho;
+        fl.id[i] = log.next_id;
+        log.next_id += 1;
+        rho_pred[i] = rho;
+        keep[j] = false;
+        log.merge_residual += (ma + mb) - m;
+        log.merges += 1;
+        merges += 1;
+    }
+    if merges > 0 {
+        fl.retain(&keep);
+        retain_families(families, &keep);
+        let mut k = 0;
+        rho_pred.retain(|_| {
+            k += 1;
+            keep[k - 1]
+        });
+    }
+    merges
+}
+
+/// The base mass of particle `i`'s wall ghosts in a refined run: `ρ0 h0^D / coef^D`, the mass
+/// of a lattice particle at the particle's own resolution. It equals the particle's mass for
+/// an unsplit interior particle and scales with the daughters' `h`, so a daughter next to a
+/// wall reads the wall's share of its depth. (The reference gives daughters their mother's
+/// mass, SCHEME.md §14 item 11, which is right for one generation only.)
+#[inline(always)]
+pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize, coef: f64) -> f64 {
+    f.rho0[i] * h_pow::<D>(f.h0[i]) / h_pow::<D>(coef)
+}
+
+/// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`.
+#[inline(always)]
+fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
+    if D == 1 {
+        h0 * rho0 / rho
+    } else {
+        h0 * (rho0 / rho).sqrt()
+    }
+}
+
+/// Margin on `h` kept in the neighbour lists of the scatter solve.
+const REACH_MARGIN: f64 = 1.25;
+
+/// Scatter-form depth solve (SCHEME.md §3.6) from the predicted densities `rho_start`:
+/// `ρ_i = m_i W(0,h_i) + Σ_j m_j W(r_ij, h_j) + ghosts(h_i) + buffer(h_i)`, iterated as a
+/// global Jacobi fixed point (all ρ, then all h) until `max |ρ^k − S|/ρ^k < tol` or the
+/// iteration cap. Returns the final lists, the number of passes and the number of particles
+/// whose last residual was above the tolerance.
+#[allow(clippy::too_many_arguments)]
+pub fn scatter_density<const D: usize>(
+    f: &mut Fluid<D>,
+    lists: Option<NeighbourLists>,
+    rho_start: &[f64],
+    walls: Option<(&Walls<D>, &CellGrid<D>)>,
+    open: Option<(&OpenBoundaries<D>, &CellGrid<D>)>,
+    coef: f64,
+    tol: f64,
+    max_iterations: u32,
+) -> (NeighbourLists, u32, u32) {
+    let n = f.len();
+    let mut rho = rho_start.to_vec();
+    let mut h: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
+        .collect();
+    let mut lists = lists;
+    let mut passes = 0;
+    let mut not_converged = 0;
+    while passes <= max_iterations {
+        passes += 1;
+        if !lists.as_ref().is_some_and(|l| l.valid_for(&f.x, &h)) {
+            let reach: Vec<f64> = h.par_iter().map(|h| h * REACH_MARGIN).collect();
+            lists = Some(NeighbourLists::build(&f.x, &reach));
+        }
+        let l = lists.as_ref().expect("built above");
+        let fr = &*f;
+        let (hr, rr) = (&h, &rho);
+        let sums: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let xi = fr.x[i];
+                let hi = hr[i];
+                let mut s = fr.mass[i] * w0::<D>(hi);
+                for &j in l.of(i) {
+                    let j = j as usize;
+                    let hj = hr[j];
+                    let r2 = (xi - fr.x[j]).norm_squared();
+                    if r2 < 4.0 * hj * hj {
+                        s += fr.mass[j] * w::<D>(r2.sqrt(), hj);
+                    }
+                }
+                if let Some((wl, grid)) = walls {
+                    let m0 = ghost_base_mass(fr, i, coef);
+                    wl.for_each_ghost(grid, &xi, &fr.v[i], hi, fr.h0[i], m0, coef, |r, _, mg| {
+                        s += mg * w::<D>(r.norm(), hi);
+                    });
+                }
+                if let Some((ob, og)) = open {
+                    ob.for_each_near(og, &xi, hi, |b, _, r2| {
+                        s += ob.buffer.mass[b] * w::<D>(r2.sqrt(), hi);
+                    });
+                }
+                s
+            })
+            .collect();
+        not_converged = (0..n)
+            .into_par_iter()
+            .filter(|&i| (rr[i] - sums[i]).abs() >= tol * rr[i])
+            .count() as u32;
+        rho = sums;
+        h = (0..n)
+            .into_par_iter()
+            .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
+            .collect();
+        if not_converged == 0 {
+            break;
+        }
+    }
+    f.rho.copy_from_slice(&rho);
+    f.h = h;
+    let mut lists = lists.expect("at least one pass");
+    if !lists.valid_for(&f.x, &f.h) {
+        let reach: Vec<f64> = f.h.par_iter().map(|h| h * REACH_MARGIN).collect();
+        lists = NeighbourLists::build(&f.x, &reach);
+    }
+    (lists, passes, not_converged)
+}
+
+/// Smallest `r_ij / h_i` over the particles `members` (their nearest neighbour in units of
+/// their own `h`): the pairing monitor after splits (SCHEME.md pitfall 5).
+pub fn min_pair_over_h<const D: usize>(
+    f: &Fluid<D>,
+    lists: &NeighbourLists,
+    members: &[usize],
+) -> Option<f64> {
+    members
+        .par_iter()
+        .map(|&i| {
+            lists
+                .of(i)
+                .iter()
+                .map(|&j| (f.x[i] - f.x[j as usize]).norm() / f.h[i])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .reduce_with(f64::min)
+}

@@ -1,0 +1,195 @@
+//! Splitting and merging on hand-made states: daughter pattern and weights, exact mass, the
+//! family velocity correction, the particle budget, mutual-nearest merging and the merged h.
+
+use spate_sph::kernel::{w, w0};
+use spate_sph::refine::*;
+use spate_sph::{Fluid, RefinementLog, State, Vector};
+
+#[test]
+fn optimal_weight_2d_is_the_reference_value() {
+    let lv = vertex_weight::<2>(0.4, 0.9);
+    assert!((lv - 0.136882287617319).abs() < 2e-5, "λ_v = {lv}");
+    let lc = 1.0 - 6.0 * lv;
+    assert!((lc - 0.178705766141917).abs() < 1.2e-4, "λ_c = {lc}");
+}
+
+#[test]
+fn optimal_weight_1d() {
+    let lv = vertex_weight::<1>(0.4, 0.9);
+    eprintln!("1-D λ_v = {lv:.6}, λ_c = {:.6}", 1.0 - 2.0 * lv);
+    // the least-squares weight on the line, documented in the module and the scene docs
+    assert!((lv - 0.2466).abs() < 5e-4, "λ_v = {lv}");
+    assert!(1.0 - 2.0 * lv > 0.0);
+}
+
+fn one_particle_state(v: Vector<2>) -> State<2> {
+    let mut f = Fluid::<2>::default();
+    f.push_particle(0, Vector::<2>::zeros(), v, v, 1.0, 100.0, 0.12);
+    f.alpha.push(0.0);
+    let mut log = RefinementLog::new(0.12, 1.0, 1.0);
+    log.reference_area = 0.001;
+    State {
+        fluid: f,
+        bottom: None,
+        walls: None,
+        flat_elevation: 0.0,
+        time: 0.0,
+        step: 0,
+        dt_prev: 0.0,
+        next_output: 1,
+        ledger: Default::default(),
+        initial_mass: 1.0,
+        open: None,
+        refinement: Some(log),
+    }
+}
+
+fn refinement_everywhere() -> Refinement {
+    Refinement {
+        grid_origin: vec![-1.0, -1.0],
+        grid_spacing: vec![0.1, 0.1],
+        grid_end: vec![1.0, 1.0],
+        split: Some(SplitParams {
+            eta: 0.4,
+            alpha: 0.9,
+            limits: AreaLimits::Everywhere(0.9),
+            min_depth: 0.0,
+            min_mass: 0.0,
+            vertex_weight: 0.136882287617319,
+        }),
+        merge: None,
+        max_particles: 100,
+    }
+}
+
+#[test]
+fn a_split_makes_a_hexagon_with_exact_mass() {
+    let v = Vector::<2>::new(1.0, 0.5);
+    let mut st = one_particle_state(v);
+    let mut rho_pred = vec![101.0];
+    let r = refinement_everywhere();
+    let fams = split(&r, 1000.0, &mut st, &mut rho_pred).expect("within budget");
+    let f = &st.fluid;
+    assert_eq!(fams.len(), 1);
+    assert_eq!(fams[0].members, (0..7).collect::<Vec<_>>());
+    assert_eq!(f.len(), 7);
+    assert_eq!(rho_pred, vec![101.0; 7]);
+    let total: f64 = f.mass.iter().sum();
+    let log = st.refinement.as_ref().expect("log");
+    assert!(
+        (total + log.split_residual - 1.0).abs() <= 2.0 * f64::EPSILON,
+        "{total}"
+    );
+    assert!((f.mass[0] - (1.0 - 6.0 * 0.136882287617319)).abs() < 1e-15);
+    let theta = 0.5f64.atan2(1.0);
+    for k in 1..7 {
+        let d = f.x[k] - f.x[0];
+        assert!((d.norm() - 0.4 * 0.12).abs() < 1e-15);
+        let a = theta + (k - 1) as f64 * std::f64::consts::FRAC_PI_3;
+        assert!((d[0] - 0.048 * a.cos()).abs() < 1e-15 && (d[1] - 0.048 * a.sin()).abs() < 1e-15);
+        assert!((f.mass[k] - 0.136882287617319).abs() < 1e-15);
+    }
+    for k in 0..7 {
+        assert!((f.h[k] - 0.108).abs() < 1e-15 && (f.h0[k] - 0.108).abs() < 1e-15);
+        assert_eq!(f.rho0[k], 100.0);
+        assert_eq!(f.v[k], v);
+    }
+    assert_eq!(log.splits, 1);
+    assert!(f.id[1..].iter().all(|&id| id >= 1 << 40));
+    // every daughter is still above the limit: splitting them all (7 + 42) exceeds a budget
+    // of 10 and is refused as a whole
+    let mut small = refinement_everywhere();
+    small.max_particles = 10;
+    let e = split(&small, 1000.0, &mut st, &mut rho_pred).expect_err("over budget");
+    assert_eq!(e.wanted, 49);
+    assert_eq!(st.fluid.len(), 7, "state unchanged by a refused split");
+}
+
+#[test]
+fn the_mass_floor_stops_splitting() {
+    let mut st = one_particle_state(Vector::<2>::zeros());
+    let mut rho_pred = vec![100.0];
+    let mut r = refinement_everywhere();
+    if let Some(sp) = r.split.as_mut() {
+        sp.min_mass = 0.2; // vertex daughters would weigh 0.137
+    }
+    let fams = split(&r, 1000.0, &mut st, &mut rho_pred).expect("ok");
+    assert!(fams.is_empty() && st.fluid.len() == 1);
+}
+
+#[test]
+fn the_velocity_correction_conserves_momentum_and_equalises_discharge() {
+    let v = Vector::<2>::new(1.0, 0.5);
+    let mut st = one_particle_state(v);
+    let mut rho_pred = vec![100.0];
+    let fams = split(&refinement_everywhere(), 1000.0, &mut st, &mut rho_pred).expect("ok");
+    // the density solve gives the members different depths
+    for (k, rho) in st.fluid.rho.iter_mut().enumerate() {
+        *rho = 100.0 + 7.0 * k as f64;
+    }
+    correct_velocities(&fams, &mut st.fluid, 1000.0);
+    let f = &st.fluid;
+    let p: Vector<2> = (0..7).map(|k| f.v[k] * f.mass[k]).sum();
+    assert!((p - v).norm() < 1e-14, "momentum {p:?}");
+    // Σ d v A = m v / ρw
+    let q: Vector<2> = (0..7)
+        .map(|k| f.v[k] * (f.rho[k] / 1000.0) * (f.mass[k] / f.rho[k]))
+        .sum();
+    assert!((q - v / 1000.0).norm() < 1e-16);
+    let d0v0 = f.v[0] * f.rho[0];
+    for k in 1..7 {
+        assert!(
+            (f.v[k] * f.rho[k] - d0v0).norm() < 1e-12,
+            "unit discharge differs"
+        );
+        assert_eq!(f.v_half[k], f.v[k]);
+    }
+    // without the correction (velocities copied) the discharge would not be equal
+    assert!((v * f.rho[6] - v * f.rho[0]).norm() > 1.0);
+}
+
+#[test]
+fn merging_joins_mutual_nearest_pairs_only() {
+    let mut st = one_particle_state(Vector::<2>::zeros());
+    let z = Vector::<2>::zeros();
+    let f = &mut st.fluid;
+    // a at 0, b at 0.05 (mutual nearest), c at 0.17 (its nearest is b, but b's is a)
+    f.push_particle(1, Vector::<2>::new(0.05, 0.0), Vector::<2>::new(2.0, 0.0), z, 3.0, 100.0, 0.12);
+    f.push_particle(2, Vector::<2>::new(0.17, 0.0), z, z, 1.0, 100.0, 0.12);
+    st.refinement.as_mut().expect("log").reference_area = 1.0;
+    let mut r = refinement_everywhere();
+    r.split = None;
+    r.merge = Some(MergeParams {
+        limits: AreaLimits::Everywhere(0.5),
+        min_depth: 0.0,
+        max_mass: 10.0,
+    });
+    let mut rho_pred = vec![100.0, 104.0, 100.0];
+    let n = merge(&r, 1000.0, &mut st, &mut rho_pred, &[false; 3], &mut []);
+    assert_eq!(n, 1);
+    let f = &st.fluid;
+    assert_eq!(f.len(), 2);
+    assert_eq!(f.mass, vec![4.0, 1.0]);
+    assert!((f.x[0][0] - 0.0375).abs() < 1e-15);
+    assert!((f.v[0][0] - 1.5).abs() < 1e-15);
+    assert!((rho_pred[0] - 103.0).abs() < 1e-12);
+    let s = 1.0 * w::<2>(0.0375, 0.12) + 3.0 * w::<2>(0.0125, 0.12);
+    assert!((f.h[0] - merged_h::<2>(4.0, s)).abs() < 1e-15);
+    assert!(f.h[0] > 0.12 && f.h[0] < 0.13, "h_M = {}", f.h[0]);
+    assert_eq!(st.refinement.as_ref().expect("log").merges, 1);
+}
+
+#[test]
+fn merged_h_matches_the_kernel_for_coincident_particles() {
+    // two coincident particles of mass m and h: S = 2 m W(0, h) ⇒ h_M = h (2-D and 1-D)
+    let (m, h) = (0.7, 0.05);
+    let s2 = 2.0 * m * w0::<2>(h);
+    assert!((merged_h::<2>(2.0 * m, s2) - h).abs() < 1e-15);
+    let s1 = 2.0 * m * w0::<1>(h);
+    assert!((merged_h::<1>(2.0 * m, s1) - h).abs() < 1e-15);
+    // two particles h/2 apart merged at their centre: h_M ≈ 1.18 h (PySPH's constant
+    // 7π/10 instead of 10/(7π) would give ≈ 2.5 h)
+    let s = 2.0 * m * w::<2>(0.25 * h, h);
+    let hm = merged_h::<2>(2.0 * m, s);
+    assert!(hm > 1.0 * h && hm < 1.2 * h, "h_M/h = {}", hm / h);
+}

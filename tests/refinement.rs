@@ -1,0 +1,286 @@
+//! Variable resolution (particle splitting and merging, SCHEME.md §9): conservation at every
+//! step, thread-count independence, and dry-bed fronts measured so that water missing beyond
+//! the SPH front counts (front position at 1 cm and 10 cm depth and the earth mover's distance
+//! between the particles' and the reference's radial/1-D volume distributions).
+//!
+//! Tier 1 runs coarse versions of the shipped scenes; the full scenes are tier 2
+//! (`cargo test --release -p spate-tests --test refinement -- --ignored --nocapture`).
+
+mod support;
+use spate_exact::{RadialDamBreak, Ritter};
+use spate_scene::Run;
+use support::*;
+
+/// Mass balance of a run: `(Σm + removed − M0 − rounding of splits/merges) / M0`.
+fn mass_defect<const D: usize>(run: &Run<D>) -> f64 {
+    let st = &run.state;
+    (st.total_mass() + st.ledger.removed_mass() - st.initial_mass - st.refinement_residual())
+        / st.initial_mass
+}
+
+/// Front and misplacement figures of one output time.
+#[derive(Clone, Debug)]
+struct Front {
+    t: f64,
+    /// Largest distance with depth ≥ 1 cm: particles, reference.
+    at_1cm: (f64, f64),
+    /// Largest distance with depth ≥ 10 cm: particles, reference.
+    at_10cm: (f64, f64),
+    /// Earth mover's distance between the normalised volume distributions (m).
+    emd: f64,
+    particles: usize,
+}
+
+impl Front {
+    /// Front error as a fraction of the reference's travel distance from `start`.
+    fn rel(&self, start: f64) -> (f64, f64) {
+        (
+            (self.at_1cm.0 - self.at_1cm.1).abs() / (self.at_1cm.1 - start),
+            (self.at_10cm.0 - self.at_10cm.1).abs() / (self.at_10cm.1 - start),
+        )
+    }
+}
+
+/// Largest `r` of a profile `(r, h)` (sorted by r) with `h ≥ thr`.
+fn profile_front(r: &[f64], h: &[f64], thr: f64) -> f64 {
+    r.iter()
+        .zip(h)
+        .filter(|(_, h)| **h >= thr)
+        .map(|(r, _)| *r)
+        .fold(0.0, f64::max)
+}
+
+/// ∫ |F_p − F_r| dr of the normalised cumulative distributions of particle volumes `(r, v)`
+/// and of reference cell volumes `(r, v)` on `[0, r_end]`.
+fn emd(mut parts: Vec<(f64, f64)>, cells: &[(f64, f64)], r_end: f64) -> f64 {
+    parts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let vp: f64 = parts.iter().map(|p| p.1).sum();
+    let vr: f64 = cells.iter().map(|c| c.1).sum();
+    let n = 40_000;
+    let dr = r_end / n as f64;
+    let (mut ip, mut ir) = (0, 0);
+    let (mut fp, mut fr) = (0.0, 0.0);
+    let mut sum = 0.0;
+    for k in 0..n {
+        let r = (k as f64 + 0.5) * dr;
+        while ip < parts.len() && parts[ip].0 <= r {
+            fp += parts[ip].1 / vp;
+            ip += 1;
+        }
+        while ir < cells.len() && cells[ir].0 <= r {
+            fr += cells[ir].1 / vr;
+            ir += 1;
+        }
+        sum += (fp - fr).abs() * dr;
+    }
+    sum
+}
+
+/// Radial dam break of `scene` (column radius `r0`, depth `h0`, centre `c`): fronts and EMD
+/// at every output time against the radial finite-volume reference.
+fn radial_fronts(scene_name: &str, spacing_factor: f64, threads: usize) -> (Vec<Front>, f64, f64) {
+    let mut s = scene(scene_name);
+    if spacing_factor != 1.0 {
+        scale_spacing(&mut s, spacing_factor);
+    }
+    let (c, r0, h0) = match &s.fluid[0] {
+        spate_scene::FluidRegion::Circle {
+            center,
+            radius,
+            surface,
+            ..
+        } => (*center, *radius, *surface),
+        _ => panic!("a circle"),
+    };
+    let times: Vec<f64> = (1..=4).map(|k| k as f64 * s.time.output_interval).collect();
+    let r_end = 2.0 * r0 + 2.0 * (9.81 * h0).sqrt() * times[3];
+    let reference = RadialDamBreak::new(9.81, r0, h0, 0.0, r_end, 6000)
+        .unwrap()
+        .solve(&times)
+        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut run = build2(&s);
+        let mut out = Vec::new();
+        let mut worst_defect: f64 = 0.0;
+        let mut min_pair = f64::INFINITY;
+        run_to_output(&mut run, 4, |r, rep| {
+            worst_defect = worst_defect.max(mass_defect(r).abs());
+            if let Some(p) = rep.split_min_pair_over_h {
+                min_pair = min_pair.min(p);
+            }
+            assert!(all_finite(r));
+            if rep.output.is_some() {
+                let t = r.state.time;
+                let f = &r.state.fluid;
+                let rad = |i: usize| ((f.x[i][0] - c[0]).powi(2) + (f.x[i][1] - c[1]).powi(2)).sqrt();
+                let front = |thr: f64| {
+                    (0..f.len())
+                        .filter(|&i| depth(r, i) >= thr)
+                        .map(rad)
+                        .fold(0.0, f64::max)
+                };
+                let prof = reference.profile_at(t).expect("profile");
+                let cells: Vec<(f64, f64)> = prof
+                    .r
+                    .iter()
+                    .zip(&prof.h)
+                    .map(|(r, h)| (*r, 2.0 * std::f64::consts::PI * r * h))
+                    .collect();
+                let parts: Vec<(f64, f64)> =
+                    (0..f.len()).map(|i| (rad(i), f.mass[i])).collect();
+                out.push(Front {
+                    t,
+                    at_1cm: (front(0.01), profile_front(&prof.r, &prof.h, 0.01)),
+                    at_10cm: (front(0.1), profile_front(&prof.r, &prof.h, 0.1)),
+                    emd: emd(parts, &cells, r_end),
+                    particles: f.len(),
+                });
+            }
+        });
+        (out, worst_defect, min_pair)
+    })
+}
+
+fn print_table(label: &str, rows: &[Front], start: f64) {
+    for f in rows {
+        let (e1, e10) = f.rel(start);
+        eprintln!(
+            "{label:<34} t = {:.2} s  front(1 cm) {:7.2} m vs {:7.2} m ({:5.1} %)  front(10 cm) {:7.2} m vs {:7.2} m ({:5.1} %)  EMD {:6.3} m  particles {}",
+            f.t, f.at_1cm.0, f.at_1cm.1, 100.0 * e1, f.at_10cm.0, f.at_10cm.1, 100.0 * e10, f.emd, f.particles
+        );
+    }
+}
+
+/// The ANUGA radial dam break (r0 = 50 m, 10 m deep) with and without splitting and with
+/// split+merge, at `spacing_factor` times the shipped spacing.
+fn radial_study(spacing_factor: f64) -> [(Vec<Front>, f64, f64); 3] {
+    let wide = radial_fronts("radial-dam-break-2d-wide", spacing_factor, 2);
+    let split = radial_fronts("radial-dam-break-2d-split", spacing_factor, 2);
+    let merge = radial_fronts("radial-dam-break-2d-split-merge", spacing_factor, 2);
+    print_table("no splitting", &wide.0, 50.0);
+    print_table("splitting", &split.0, 50.0);
+    print_table("split+merge", &merge.0, 50.0);
+    for (l, r) in [("no splitting", &wide), ("splitting", &split), ("split+merge", &merge)] {
+        eprintln!("{l}: worst mass defect {:.2e}, smallest pair distance/h after splits {:.3}", r.1, r.2);
+    }
+    [wide, split, merge]
+}
+
+#[test]
+fn radial_dry_dam_break_coarse_splitting_keeps_the_front() {
+    // 4 m spacing (the shipped scenes use 1 m): a few hundred particles, seconds to run
+    let [wide, split, merge] = radial_study(4.0);
+    for r in [&wide, &split, &merge] {
+        assert!(r.1 < 1e-12, "mass defect {:e}", r.1);
+    }
+    // splitting moves the 1 cm front closer to the reference and places the water better
+    for (w, s) in wide.0.iter().zip(&split.0) {
+        assert!(s.rel(50.0).0 < w.rel(50.0).0, "{s:?} vs {w:?}");
+        assert!(s.emd < w.emd, "{s:?} vs {w:?}");
+    }
+    assert!(split.0[3].particles > wide.0[3].particles);
+    assert!(merge.0[3].particles < split.0[3].particles);
+}
+
+#[test]
+#[ignore = "tier 2: the ANUGA radial dam break at 1 m spacing with and without splitting and with split+merge"]
+fn radial_dry_dam_break_fronts_table() {
+    let [wide, split, merge] = radial_study(1.0);
+    for r in [&wide, &split, &merge] {
+        assert!(r.1 < 1e-12, "mass defect {:e}", r.1);
+    }
+    for (w, s) in wide.0.iter().zip(&split.0) {
+        assert!(s.emd <= 0.5 * w.emd, "EMD not halved: {s:?} vs {w:?}");
+        assert!(s.rel(50.0).0 < 0.05, "1 cm front off by more than 5 %: {s:?}");
+    }
+    let _ = merge;
+}
+
+/// 1-D Ritter: fronts and EMD at every output time.
+fn ritter_fronts(scene_name: &str, spacing_factor: f64) -> (Vec<Front>, f64) {
+    let mut s = scene(scene_name);
+    if spacing_factor != 1.0 {
+        scale_spacing(&mut s, spacing_factor);
+    }
+    let exact = Ritter::new(9.81, 10.0, 1000.0).unwrap();
+    let mut run = build1(&s);
+    let mut out = Vec::new();
+    let mut worst: f64 = 0.0;
+    run_to_output(&mut run, 5, |r, rep| {
+        worst = worst.max(mass_defect(r).abs());
+        assert!(all_finite(r));
+        if rep.output.is_some() {
+            let t = r.state.time;
+            let f = &r.state.fluid;
+            let front = |thr: f64| {
+                (0..f.len())
+                    .filter(|&i| depth(r, i) >= thr)
+                    .map(|i| f.x[i][0])
+                    .fold(0.0, f64::max)
+            };
+            let n = 200_000;
+            let dx = 2000.0 / n as f64;
+            let xs: Vec<f64> = (0..n).map(|k| (k as f64 + 0.5) * dx).collect();
+            let hs: Vec<f64> = xs.iter().map(|x| exact.state(*x, t).0).collect();
+            let cells: Vec<(f64, f64)> = xs.iter().zip(&hs).map(|(x, h)| (*x, h * dx)).collect();
+            let parts = (0..f.len()).map(|i| (f.x[i][0], f.mass[i])).collect();
+            out.push(Front {
+                t,
+                at_1cm: (front(0.01), profile_front(&xs, &hs, 0.01)),
+                at_10cm: (front(0.1), profile_front(&xs, &hs, 0.1)),
+                emd: emd(parts, &cells, 2000.0),
+                particles: f.len(),
+            });
+        }
+    });
+    (out, worst)
+}
+
+#[test]
+fn ritter_1d_splitting_keeps_the_front() {
+    let wide = ritter_fronts("dam-break-1d-dry", 1.0);
+    let split = ritter_fronts("dam-break-1d-dry-split", 1.0);
+    print_table("1-D no splitting", &wide.0, 1000.0);
+    print_table("1-D splitting", &split.0, 1000.0);
+    eprintln!("1-D mass defect: {:.2e} / {:.2e}", wide.1, split.1);
+    assert!(split.1 < 1e-12);
+    for (w, s) in wide.0.iter().zip(&split.0) {
+        assert!(s.rel(1000.0).0 < w.rel(1000.0).0, "{s:?} vs {w:?}");
+        assert!(s.emd < w.emd, "{s:?} vs {w:?}");
+    }
+}
+
+#[test]
+fn split_merge_run_is_thread_count_independent() {
+    let bits = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut s = scene("radial-dam-break-2d-split-merge");
+                scale_spacing(&mut s, 4.0);
+                let mut run = build2(&s);
+                let (mut splits, mut merges) = (0, 0);
+                run_to_output(&mut run, 2, |_, rep| {
+                    splits += rep.splits;
+                    merges += rep.merges;
+                });
+                let f = &run.state.fluid;
+                let mut out: Vec<u64> = f.id.clone();
+                for i in 0..f.len() {
+                    out.extend(f.x[i].iter().chain(f.v[i].iter()).map(|c| c.to_bits()));
+                    out.extend([f.rho[i], f.h[i], f.mass[i]].map(f64::to_bits));
+                }
+                (out, splits, merges)
+            })
+    };
+    let one = bits(1);
+    let two = bits(2);
+    assert!(one.1 > 0 && one.2 > 0, "splits {} merges {}", one.1, one.2);
+    assert!(one == two, "1 and 2 threads differ");
+}

@@ -99,3 +99,16 @@ fn two_d_fast_stop_mid_step_resumes_bit_identical() {
     );
     assert!(mid >= 1, "no stop was answered mid-step");
 }
+
+#[test]
+fn split_merge_interrupted_at_random_resumes_bit_identical() {
+    // particles are split and merged in almost every step: the refinement ledger, the new
+    // particles' ids and the array order must all survive the checkpoint
+    trials(
+        "split-merge-2d",
+        &["--checkpoint-every-sim", "0.25"],
+        4,
+        (10, 250),
+        3,
+    );
+}

@@ -606,7 +606,7 @@ pub struct SplitSpec {
     #[serde(default)]
     pub boxes: Vec<AreaBoxSpec>,
     /// Generation cap: no daughter lighter than `λ_v^G` times the lightest initial particle
-    /// (λ_v = 0.1369 in 2-D, 0.2466 in 1-D for ε 0.4, α 0.9). Default 4.
+    /// (λ_v = 0.1369 in 2-D, 0.2175 in 1-D for ε 0.4, α 0.9). Default 4.
     #[serde(default = "default_generations")]
     pub max_generations: u32,
 }

@@ -190,7 +190,7 @@ fn vertex_offsets<const D: usize>(v: &Vector<D>) -> [Vector<D>; 6] {
 ///
 /// This is Vacondio et al.'s optimisation with the mass constraint built in; in 2-D with
 /// ε = 0.4, α = 0.9 it gives the reference's λ_v = 0.136882 (checked in the tests). In 1-D
-/// (daughters at ±εh) it gives λ_v = [`vertex_weight`]`::<1>(0.4, 0.9)` ≈ 0.2466 (test).
+/// (daughters at ±εh) it gives λ_v = [`vertex_weight`]`::<1>(0.4, 0.9)` ≈ 0.2175, λ_c ≈ 0.5650 (test).
 pub fn vertex_weight<const D: usize>(eta: f64, alpha: f64) -> f64 {
     let offsets = vertex_offsets::<D>(&Vector::<D>::zeros());
     let n = vertex_count::<D>();

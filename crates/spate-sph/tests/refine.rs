@@ -18,7 +18,7 @@ fn optimal_weight_1d() {
     let lv = vertex_weight::<1>(0.4, 0.9);
     eprintln!("1-D λ_v = {lv:.6}, λ_c = {:.6}", 1.0 - 2.0 * lv);
     // the least-squares weight on the line, documented in the module and the scene docs
-    assert!((lv - 0.2466).abs() < 5e-4, "λ_v = {lv}");
+    assert!((lv - 0.217519).abs() < 1e-5, "λ_v = {lv}");
     assert!(1.0 - 2.0 * lv > 0.0);
 }
 

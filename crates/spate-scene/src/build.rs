@@ -643,11 +643,16 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
     }
     let walls = walls::<D>(scene);
     let open = open_boundaries::<D>(scene, base, f.id.len() as u64)?;
-    // (largest h0, lightest and heaviest mass) at build time: the refinement's references
+    // (largest h0, lightest and heaviest mass, largest nominal area) at build time: the
+    // refinement's references
     let f_stats = (
         f.h0.iter().cloned().fold(0.0, f64::max),
         f.mass.iter().cloned().fold(f64::INFINITY, f64::min),
         f.mass.iter().cloned().fold(0.0, f64::max),
+        // largest area at the nominal depth (ρ is still ρw·d here)
+        (0..f.len())
+            .map(|i| f.mass[i] / f.rho[i])
+            .fold(0.0, f64::max),
     );
     let mut state = State {
         fluid: f,
@@ -662,8 +667,10 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         initial_mass: 0.0,
         open,
         refinement: scene.refinement.as_ref().map(|_| {
-            let m = &f_stats;
-            spate_sph::RefinementLog::new(m.0, m.1, m.2)
+            let (h0, m_min, m_max, area) = f_stats;
+            let mut log = spate_sph::RefinementLog::new(h0, m_min, m_max);
+            log.reference_area = area;
+            log
         }),
     };
     let mut solver = solver_for(scene, &state);

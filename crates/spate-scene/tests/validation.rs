@@ -177,3 +177,68 @@ fn every_shipped_scene_parses_and_builds() {
     }
     assert!(n >= 9, "only {n} scenes found");
 }
+
+#[test]
+fn refinement_section_is_validated_with_field_paths() {
+    let msg = problems(&with(|v| {
+        v["refinement"] = serde_json::json!({
+            "grid_spacing": [1.0, 1.0],
+            "max_particles": 0,
+            "split": {
+                "eta": 1.5, "alpha": 0.0, "min_depth": -1.0, "max_generations": 0,
+                "area_ratio": 0.9,
+                "boxes": [ { "min": [10.0], "max": [5.0], "area_ratio": -1.0 } ]
+            },
+            "merge": { "area_ratio": 0.6 }
+        })
+    }));
+    for want in [
+        "`refinement.grid_spacing` = [1.0, 1.0]: must have 1 components",
+        "`refinement.max_particles` = 0",
+        "`refinement.split.eta` = 1.5: must be in (0, 1)",
+        "`refinement.split.alpha` = 0.0",
+        "`refinement.split.min_depth` = -1.0",
+        "`refinement.split.max_generations` = 0",
+        "`refinement.split.area_ratio` = 0.9: must not be given together with boxes",
+        "`refinement.split.boxes[0].max` = [5.0]: must be larger than min",
+        "`refinement.split.boxes[0].area_ratio` = -1.0",
+        "`refinement.merge.area_ratio` = 0.6: must be below half the smallest split area_ratio",
+    ] {
+        assert!(msg.contains(want), "missing {want:?} in:\n{msg}");
+    }
+    // unknown fields are errors here too
+    let msg = problems(&with(|v| {
+        v["refinement"] = serde_json::json!({ "grid_spacing": [1.0], "split": { "ratio": 0.9 } })
+    }));
+    assert!(msg.contains("ratio"), "{msg}");
+    // a section with neither split nor merge does nothing: refused
+    let msg = problems(&with(|v| {
+        v["refinement"] = serde_json::json!({ "grid_spacing": [1.0] })
+    }));
+    assert!(msg.contains("`refinement`"), "{msg}");
+}
+
+#[test]
+fn a_valid_refinement_section_builds_and_keeps_older_scene_hashes() {
+    let plain = Scene::from_json(GOOD, Path::new("scene.json")).unwrap();
+    // omitted means not serialised: the canonical JSON (and hash) of scenes without it
+    assert!(!serde_json::to_string(&plain).unwrap().contains("refinement"));
+    let text = with(|v| {
+        v["refinement"] = serde_json::json!({
+            "grid_spacing": [0.5],
+            "split": { "area_ratio": 0.9, "min_depth": 0.001 }
+        })
+    });
+    let s = Scene::from_json(&text, Path::new("scene.json")).unwrap();
+    match s.build(Path::new(".")).unwrap() {
+        spate_scene::Simulation::D1(r) => {
+            let log = r.state.refinement.as_ref().expect("refinement state");
+            assert!((log.reference_area - 1.0).abs() < 0.05, "{log:?}");
+            let p = r.solver.params().refinement.as_ref().expect("refinement params");
+            let sp = p.split.as_ref().expect("split");
+            assert!((sp.vertex_weight - 0.2175).abs() < 1e-3);
+            assert_eq!(p.max_particles, 2_000_000);
+        }
+        spate_scene::Simulation::D2(_) => panic!("1-D"),
+    }
+}

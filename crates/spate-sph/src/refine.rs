@@ -111,7 +111,12 @@ pub struct Refinement {
 /// The refinement's part of the state: reference values and the ledger of splits and merges.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RefinementLog {
-    /// Reference area `A_max,0`: the largest particle area after initialisation.
+    /// Reference area `A_max,0` of the area ratios: the largest initial particle area at its
+    /// nominal depth (`m/(ρw d0)`, set by the scene builder). The reference takes the area
+    /// from the initial summation instead, which at a dry front or shoreline is up to about
+    /// twice the interior's (a truncated kernel sum); "refine everywhere" would then wait
+    /// until the interior particles had nearly doubled their area. If the builder leaves it
+    /// at 0, initialisation sets the reference's value.
     pub reference_area: f64,
     /// Largest `h0` at build time (fixes the kill-box margin for resumed runs).
     pub initial_h0_max: f64,

@@ -479,8 +479,8 @@ fn init_impl<const D: usize>(
     }
     (loops.finish)(sc, p, st);
     st.initial_mass = st.total_mass();
-    if let Some(log) = st.refinement.as_mut() {
-        // A_max,0: the largest particle area after initialisation (SCHEME.md §9.1)
+    if let Some(log) = st.refinement.as_mut().filter(|l| l.reference_area <= 0.0) {
+        // A_max,0 when the builder did not set it: the largest area after initialisation
         let f = &st.fluid;
         log.reference_area = (0..f.len())
             .map(|i| f.mass[i] / f.rho[i])

@@ -116,7 +116,8 @@ fn radial_fronts(scene_name: &str, spacing_factor: f64, threads: usize) -> (Vec<
             if rep.output.is_some() {
                 let t = r.state.time;
                 let f = &r.state.fluid;
-                let rad = |i: usize| ((f.x[i][0] - c[0]).powi(2) + (f.x[i][1] - c[1]).powi(2)).sqrt();
+                let rad =
+                    |i: usize| ((f.x[i][0] - c[0]).powi(2) + (f.x[i][1] - c[1]).powi(2)).sqrt();
                 let front = |thr: f64| {
                     (0..f.len())
                         .filter(|&i| depth(r, i) >= thr)
@@ -130,8 +131,7 @@ fn radial_fronts(scene_name: &str, spacing_factor: f64, threads: usize) -> (Vec<
                     .zip(&prof.h)
                     .map(|(r, h)| (*r, 2.0 * std::f64::consts::PI * r * h))
                     .collect();
-                let parts: Vec<(f64, f64)> =
-                    (0..f.len()).map(|i| (rad(i), f.mass[i])).collect();
+                let parts: Vec<(f64, f64)> = (0..f.len()).map(|i| (rad(i), f.mass[i])).collect();
                 out.push(Front {
                     t,
                     at_1cm: (front(0.01), profile_front(&prof.r, &prof.h, 0.01)),
@@ -164,8 +164,15 @@ fn radial_study(spacing_factor: f64) -> [(Vec<Front>, f64, f64); 3] {
     print_table("no splitting", &wide.0, 50.0);
     print_table("splitting", &split.0, 50.0);
     print_table("split+merge", &merge.0, 50.0);
-    for (l, r) in [("no splitting", &wide), ("splitting", &split), ("split+merge", &merge)] {
-        eprintln!("{l}: worst mass defect {:.2e}, smallest pair distance/h after splits {:.3}", r.1, r.2);
+    for (l, r) in [
+        ("no splitting", &wide),
+        ("splitting", &split),
+        ("split+merge", &merge),
+    ] {
+        eprintln!(
+            "{l}: worst mass defect {:.2e}, smallest pair distance/h after splits {:.3}",
+            r.1, r.2
+        );
     }
     [wide, split, merge]
 }
@@ -195,7 +202,10 @@ fn radial_dry_dam_break_fronts_table() {
     }
     for (w, s) in wide.0.iter().zip(&split.0) {
         assert!(s.emd <= 0.5 * w.emd, "EMD not halved: {s:?} vs {w:?}");
-        assert!(s.rel(50.0).0 < 0.05, "1 cm front off by more than 5 %: {s:?}");
+        assert!(
+            s.rel(50.0).0 < 0.05,
+            "1 cm front off by more than 5 %: {s:?}"
+        );
     }
     let _ = merge;
 }
@@ -252,7 +262,10 @@ fn ritter_1d_splitting_keeps_the_front() {
     print_table("1-D shipped (h cap 100)", &shipped.0, 1000.0);
     print_table("1-D no splitting (h cap 1000)", &wide.0, 1000.0);
     print_table("1-D splitting (h cap 1000)", &split.0, 1000.0);
-    eprintln!("1-D mass defect: {:.2e} / {:.2e} / {:.2e}", shipped.1, wide.1, split.1);
+    eprintln!(
+        "1-D mass defect: {:.2e} / {:.2e} / {:.2e}",
+        shipped.1, wide.1, split.1
+    );
     assert!(split.1 < 1e-12);
     // Measured (2026-12-18): splitting does NOT reliably move the 1-D front: 1 cm front error
     // 23 / 39 / 8 / 23 / 33 % at 10–50 s against 55 / 43 / 37 / 33 / 31 % without, and the

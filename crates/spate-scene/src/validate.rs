@@ -660,7 +660,8 @@ fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: 
     let boxes = |c: &mut Check, field: &str, boxes: &[AreaBoxSpec]| {
         for (k, b) in boxes.iter().enumerate() {
             let bf = format!("{field}.boxes[{k}]");
-            let ok = c.len(&format!("{bf}.min"), &b.min, dim) & c.len(&format!("{bf}.max"), &b.max, dim);
+            let ok =
+                c.len(&format!("{bf}.min"), &b.min, dim) & c.len(&format!("{bf}.max"), &b.max, dim);
             if ok && (0..dim).any(|d| b.min[d] >= b.max[d]) {
                 c.fail(
                     format!("{bf}.max"),
@@ -686,7 +687,11 @@ fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: 
                     "must not be given together with boxes (each box has its own area_ratio)",
                 );
             } else if !(a.is_finite() && a > 0.0) {
-                c.fail(format!("{field}.area_ratio"), a, "must be a finite number > 0");
+                c.fail(
+                    format!("{field}.area_ratio"),
+                    a,
+                    "must be a finite number > 0",
+                );
             }
         }
     };
@@ -694,10 +699,18 @@ fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: 
     if let Some(sp) = &r.split {
         let sf = format!("{f}.split");
         if !(sp.eta.is_finite() && sp.eta > 0.0 && sp.eta < 1.0) {
-            c.fail(format!("{sf}.eta"), sp.eta, "must be in (0, 1); the guide suggests 0.4");
+            c.fail(
+                format!("{sf}.eta"),
+                sp.eta,
+                "must be in (0, 1); the guide suggests 0.4",
+            );
         }
         if !(sp.alpha.is_finite() && sp.alpha > 0.0 && sp.alpha <= 1.0) {
-            c.fail(format!("{sf}.alpha"), sp.alpha, "must be in (0, 1]; the guide suggests 0.9");
+            c.fail(
+                format!("{sf}.alpha"),
+                sp.alpha,
+                "must be in (0, 1]; the guide suggests 0.9",
+            );
         }
         c.non_negative(format!("{sf}.min_depth"), sp.min_depth);
         if sp.max_generations == 0 || sp.max_generations > 20 {
@@ -712,7 +725,10 @@ fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: 
         split_min_ratio = if sp.boxes.is_empty() {
             sp.area_ratio.unwrap_or(0.9)
         } else {
-            sp.boxes.iter().map(|b| b.area_ratio).fold(f64::INFINITY, f64::min)
+            sp.boxes
+                .iter()
+                .map(|b| b.area_ratio)
+                .fold(f64::INFINITY, f64::min)
         };
     }
     if let Some(mp) = &r.merge {
@@ -728,7 +744,11 @@ fn refinement(c: &mut Check, r: &RefinementSpec, s: &Scene, dim: usize, dom_ok: 
         boxes(c, &mf, &mp.boxes);
         c.non_negative(format!("{mf}.min_depth"), mp.min_depth);
         if !(mp.max_mass_ratio.is_finite() && mp.max_mass_ratio > 0.0) {
-            c.fail(format!("{mf}.max_mass_ratio"), mp.max_mass_ratio, "must be a finite number > 0");
+            c.fail(
+                format!("{mf}.max_mass_ratio"),
+                mp.max_mass_ratio,
+                "must be a finite number > 0",
+            );
         }
         let merge_max_ratio = mp
             .area_ratio

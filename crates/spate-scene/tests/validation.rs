@@ -207,9 +207,13 @@ fn refinement_section_is_validated_with_field_paths() {
         assert!(msg.contains(want), "missing {want:?} in:\n{msg}");
     }
     // unknown fields are errors here too
-    let msg = problems(&with(|v| {
-        v["refinement"] = serde_json::json!({ "grid_spacing": [1.0], "split": { "ratio": 0.9 } })
-    }));
+    let msg =
+        problems(&with(
+            |v| {
+                v["refinement"] =
+                    serde_json::json!({ "grid_spacing": [1.0], "split": { "ratio": 0.9 } })
+            },
+        ));
     assert!(msg.contains("ratio"), "{msg}");
     // a section with neither split nor merge does nothing: refused
     let msg = problems(&with(|v| {
@@ -222,7 +226,9 @@ fn refinement_section_is_validated_with_field_paths() {
 fn a_valid_refinement_section_builds_and_keeps_older_scene_hashes() {
     let plain = Scene::from_json(GOOD, Path::new("scene.json")).unwrap();
     // omitted means not serialised: the canonical JSON (and hash) of scenes without it
-    assert!(!serde_json::to_string(&plain).unwrap().contains("refinement"));
+    assert!(!serde_json::to_string(&plain)
+        .unwrap()
+        .contains("refinement"));
     let text = with(|v| {
         v["refinement"] = serde_json::json!({
             "grid_spacing": [0.5],
@@ -234,7 +240,12 @@ fn a_valid_refinement_section_builds_and_keeps_older_scene_hashes() {
         spate_scene::Simulation::D1(r) => {
             let log = r.state.refinement.as_ref().expect("refinement state");
             assert!((log.reference_area - 1.0).abs() < 0.05, "{log:?}");
-            let p = r.solver.params().refinement.as_ref().expect("refinement params");
+            let p = r
+                .solver
+                .params()
+                .refinement
+                .as_ref()
+                .expect("refinement params");
             let sp = p.split.as_ref().expect("split");
             assert!((sp.vertex_weight - 0.2175).abs() < 1e-3);
             assert_eq!(p.max_particles, 2_000_000);

@@ -354,7 +354,15 @@ pub fn split<const D: usize>(
         members.push(i);
         for o in &vertex_offsets::<D>(&v)[..nv] {
             members.push(fl.len());
-            fl.push_particle(log.next_id, x + o * (sp.eta * h), v, vh, mv, rho, sp.alpha * h0);
+            fl.push_particle(
+                log.next_id,
+                x + o * (sp.eta * h),
+                v,
+                vh,
+                mv,
+                rho,
+                sp.alpha * h0,
+            );
             log.next_id += 1;
             let k = fl.len() - 1;
             fl.rho0[k] = rho0;
@@ -508,7 +516,8 @@ pub fn merge<const D: usize>(
         let (ma, mb) = (fl.mass[i], fl.mass[j]);
         let m = ma + mb;
         let x = (fl.x[i] * ma + fl.x[j] * mb) / m;
-        let sum = ma * w::<D>((x - fl.x[i]).norm(), fl.h[i]) + mb * w::<D>((x - fl.x[j]).norm(), fl.h[j]);
+        let sum =
+            ma * w::<D>((x - fl.x[i]).norm(), fl.h[i]) + mb * w::<D>((x - fl.x[j]).norm(), fl.h[j]);
         let h = merged_h::<D>(m, sum);
         let rho = (rho_pred[i] * ma + rho_pred[j] * mb) / m;
         fl.v[i] = (fl.v[i] * ma + fl.v[j] * mb) / m;

@@ -702,15 +702,14 @@ fn step_impl<const D: usize>(
     let (mut families, mut splits, mut merges) = (Vec::new(), 0u32, 0u32);
     if let Some(rf) = p.refinement.as_ref() {
         obs.enter(Stage::Refinement);
-        (families, splits, merges) =
-            refine_particles(rf, p, st, &mut rho_pred).map_err(|e| {
-                NumericalError::ParticleBudget {
-                    wanted: e.wanted,
-                    max_particles: e.max_particles,
-                    time: st.time,
-                    step: st.step,
-                }
-            })?;
+        (families, splits, merges) = refine_particles(rf, p, st, &mut rho_pred).map_err(|e| {
+            NumericalError::ParticleBudget {
+                wanted: e.wanted,
+                max_particles: e.max_particles,
+                time: st.time,
+                step: st.step,
+            }
+        })?;
         if splits > 0 || merges > 0 {
             sc.lists = None; // particles added or indices shifted
         }

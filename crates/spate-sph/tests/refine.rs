@@ -154,7 +154,15 @@ fn merging_joins_mutual_nearest_pairs_only() {
     let z = Vector::<2>::zeros();
     let f = &mut st.fluid;
     // a at 0, b at 0.05 (mutual nearest), c at 0.17 (its nearest is b, but b's is a)
-    f.push_particle(1, Vector::<2>::new(0.05, 0.0), Vector::<2>::new(2.0, 0.0), z, 3.0, 100.0, 0.12);
+    f.push_particle(
+        1,
+        Vector::<2>::new(0.05, 0.0),
+        Vector::<2>::new(2.0, 0.0),
+        z,
+        3.0,
+        100.0,
+        0.12,
+    );
     f.push_particle(2, Vector::<2>::new(0.17, 0.0), z, z, 1.0, 100.0, 0.12);
     st.refinement.as_mut().expect("log").reference_area = 1.0;
     let mut r = refinement_everywhere();

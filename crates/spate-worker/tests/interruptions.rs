@@ -104,11 +104,13 @@ fn two_d_fast_stop_mid_step_resumes_bit_identical() {
 fn split_merge_interrupted_at_random_resumes_bit_identical() {
     // particles are split and merged in almost every step: the refinement ledger, the new
     // particles' ids and the array order must all survive the checkpoint
+    // (a signal before 150 ms can land before the worker has installed its handlers on a
+    // loaded machine and kill it outright, which is not what this test is about)
     trials(
         "split-merge-2d",
-        &["--checkpoint-every-sim", "0.25"],
+        &["--checkpoint-every-sim", "0.15"],
         4,
-        (10, 250),
+        (150, 2500),
         3,
     );
 }

@@ -202,7 +202,13 @@ mod tests {
         let slope = Vector2::new(0.02, -0.01);
         let mut s = SurfaceGradient::<2>::new();
         let k = Scaled::new::<2>(1.0);
-        for x in [(0.5, 0.1), (-0.6, 0.3), (0.2, -0.8), (-0.3, -0.4), (0.9, 0.9)] {
+        for x in [
+            (0.5, 0.1),
+            (-0.6, 0.3),
+            (0.2, -0.8),
+            (-0.3, -0.4),
+            (0.9, 0.9),
+        ] {
             let xj = Vector2::new(x.0, x.1);
             let rv = -xj; // x_i = 0
             let r = rv.norm();

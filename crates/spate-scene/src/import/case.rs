@@ -657,6 +657,7 @@ fn one_d(input: &CaseInput) -> Result<Imported, ImportError> {
         open_boundaries,
         fluid,
         output: output(None),
+        refinement: None,
     };
     c.finish(scene, CaseDimension::One)
 }
@@ -1180,46 +1181,53 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
         });
     }
 
-    // splitting (refinement, refim_param)
-    let (refine, rv) =
+    // splitting (refinement, refim_param) -> the scene's `refinement.split`
+    let (refine, _) =
         c.r.yes_no("the refinement (particle splitting) option (1 yes, 0 no)")?;
-    let mut split = String::new();
+    let mut eta_alpha = (0.4, 0.9);
     if refine {
         let (eta, _) =
             c.r.real("eta, the distance coefficient of refined particles")?;
         let (alpha, _) =
             c.r.real("alpha, the smoothing length coefficient of refined particles")?;
-        let _ = write!(split, "eta {eta}, alpha {alpha}");
+        eta_alpha = (eta, alpha);
     }
     let (gx, _) = c.r.real("the x size of the refinement grid (m)")?;
     let (gy, _) = c.r.real("the y size of the refinement grid (m)")?;
     let (dmin, _) = c.r.real("the minimum water depth for splitting (m)")?;
+    let mut refinement = None;
     if refine {
-        let mut last;
-        let _ = write!(split, ", grid {gx} x {gy} m, minimum depth {dmin} m, boxes");
+        let mut boxes = Vec::new();
         loop {
             let (x0, _) = c.r.real("x_min of the refinement box (m)")?;
             let (y0, _) = c.r.real("y_min of the refinement box (m)")?;
             let (x1, _) = c.r.real("x_max of the refinement box (m)")?;
             let (y1, _) = c.r.real("y_max of the refinement box (m)")?;
             let (ratio, _) = c.r.real("the area ratio for splitting in the box")?;
-            let _ = write!(split, " [{x0}, {x1}] x [{y0}, {y1}] (ratio {ratio})");
-            let (more, mv) =
+            boxes.push(AreaBoxSpec {
+                min: vec![x0, y0],
+                max: vec![x1, y1],
+                area_ratio: ratio,
+            });
+            let (more, _) =
                 c.r.yes_no("whether another refinement box follows (1 yes, 0 no)")?;
-            last = mv.line;
             if !more {
                 break;
             }
-            split.push(',');
         }
-        c.warnings.push(format!(
-            "lines {}-{last}: particle splitting is NOT applied: the scene format has no refinement \
-             section yet; its values are recorded in the scene's description",
-            rv.line
-        ));
-        c.notes.push(format!(
-            "Particle splitting in the case file, not applied (the scene format has no refinement section yet): {split}."
-        ));
+        refinement = Some(RefinementSpec {
+            grid_spacing: vec![gx, gy],
+            max_particles: 2_000_000,
+            split: Some(SplitSpec {
+                eta: eta_alpha.0,
+                alpha: eta_alpha.1,
+                min_depth: dmin,
+                area_ratio: None,
+                boxes,
+                max_generations: 4,
+            }),
+            merge: None,
+        });
     }
     c.tail()?;
 
@@ -1250,6 +1258,7 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
             dx: dx_grd,
             dy: dy_grd,
         })),
+        refinement,
     };
     c.finish(scene, CaseDimension::Two)
 }

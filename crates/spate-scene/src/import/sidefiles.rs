@@ -111,6 +111,7 @@ fn counted_rows(
 }
 
 /// A checked 2-D bed profile.
+#[derive(Debug)]
 pub struct BedProfile {
     /// Spate's bed file text.
     pub text: String,

@@ -25,7 +25,7 @@ use crate::report::{pct, sci, write_csv, write_text, Table};
 use anyhow::{bail, Context};
 use spate_exact::{ErrorNorms, Exact1D, Ritter, Stoker, ThackerPlanar};
 use spate_output::plot::{plot_speed_error, Curve, SpeedErrorOptions};
-use spate_scene::{FluidRegion, Run, Scene, Simulation};
+use spate_scene::{Run, Scene, Simulation};
 use std::path::{Path, PathBuf};
 
 /// Options of the `accuracy` subcommand.
@@ -151,11 +151,7 @@ fn spacings(scene: &Scene) -> String {
     let v: Vec<String> = scene
         .fluid
         .iter()
-        .map(|r| match r {
-            FluidRegion::Block1d { spacing, .. }
-            | FluidRegion::Block2d { spacing, .. }
-            | FluidRegion::Circle { spacing, .. } => format!("{spacing}"),
-        })
+        .map(|r| format!("{}", r.spacing()))
         .collect();
     v.join("/")
 }

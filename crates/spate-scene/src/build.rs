@@ -40,6 +40,7 @@ fn open_boundaries<const D: usize>(
     scene: &Scene,
     base: &Path,
     next_id: u64,
+    bottom: Option<&BottomParticles<D>>,
 ) -> Result<Option<OpenBoundaries<D>>, SceneError> {
     if scene.open_boundaries.is_empty() {
         return Ok(None);
@@ -52,6 +53,14 @@ fn open_boundaries<const D: usize>(
     };
     let mut buffer = Buffer::<D>::default();
     for (bi, spec) in scene.open_boundaries.iter().enumerate() {
+        // width and midpoint of the boundary (hydrographs need them)
+        let (width, mid) = match spec {
+            OpenBoundarySpec::Segment { start, end, .. } => (
+                ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt(),
+                vector::<D>(&[0.5 * (start[0] + end[0]), 0.5 * (start[1] + end[1])]),
+            ),
+            OpenBoundarySpec::End { at, .. } => (1.0, vector::<D>(&[*at])),
+        };
         let series = match spec.values() {
             BoundaryValues::Steady { depth, velocity } => {
                 vec![
@@ -61,6 +70,20 @@ fn open_boundaries<const D: usize>(
             }
             BoundaryValues::Series(path) => {
                 crate::seriesfile::read(&base.join(path), scene.time.end)?
+            }
+            BoundaryValues::Discharge { path, depth_rule } => crate::hydrograph::discharge(
+                &base.join(path),
+                scene.time.end,
+                width,
+                scene.physics.g,
+                depth_rule,
+            )?,
+            BoundaryValues::Stage { path } => {
+                let bed = match bottom {
+                    Some(b) => bed_elevation_at(b, &[mid])[0].unwrap_or(flat_elevation(scene)),
+                    None => flat_elevation(scene),
+                };
+                crate::hydrograph::stage(&base.join(path), scene.time.end, bed)?
             }
         };
         let (origin, normal, tangent, length, columns, spacing) = match spec {
@@ -196,7 +219,7 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
         | Bed::PlaneSlope { manning, .. }
         | Bed::Parabolic { manning, .. }
         | Bed::Paraboloid { manning, .. } => *manning,
-        Bed::Blocks { .. } | Bed::File { .. } => 0.0,
+        Bed::Blocks { .. } | Bed::File { .. } | Bed::Raster { .. } => 0.0,
     };
     Params {
         g: scene.physics.g,
@@ -240,6 +263,8 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
 
 /// One particle of the generator before depth and mass are known.
 struct Seed<const D: usize> {
+    /// Index of the scene's fluid region the particle comes from.
+    region: usize,
     x: Vector<D>,
     surface: f64,
     v: Vector<D>,
@@ -277,10 +302,11 @@ fn vector<const D: usize>(c: &[f64]) -> Vector<D> {
     Vector::<D>::from_iterator(c.iter().copied())
 }
 
-fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
+fn seeds<const D: usize>(scene: &Scene, base: &Path) -> Result<Vec<Seed<D>>, SceneError> {
     let coef = scene.numerics.h_coefficient;
     let mut out = Vec::new();
-    for region in &scene.fluid {
+    for (region_index, region) in scene.fluid.iter().enumerate() {
+        let region_start = out.len();
         match region {
             FluidRegion::Block1d {
                 from,
@@ -296,6 +322,7 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                     let x = from + (k as f64 + 0.5) * dx;
                     let s = (x - from) / (to - from);
                     out.push(Seed {
+                        region: region_index,
                         x: vector(&[x]),
                         surface: surface[0] + s * (surface[1] - surface[0]),
                         v: vector(&[velocity[0] + s * (velocity[1] - velocity[0])]),
@@ -337,6 +364,7 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                         let (px, py) = (x - origin[0], y - origin[1]);
                         let (uu, vv) = (bilinear(u, s, t), bilinear(v, s, t));
                         out.push(Seed {
+                        region: region_index,
                             x: vector(&[
                                 origin[0] + cr * px - sr * py,
                                 origin[1] + sr * px + cr * py,
@@ -370,6 +398,7 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                         let th = 2.0 * std::f64::consts::PI * (q as f64 + 0.5 * (k % 2) as f64)
                             / count as f64;
                         out.push(Seed {
+                        region: region_index,
                             x: vector(&[center[0] + rk * th.cos(), center[1] + rk * th.sin()]),
                             surface: *surface,
                             v: vector(&[velocity[0], velocity[1]]),
@@ -380,9 +409,76 @@ fn seeds<const D: usize>(scene: &Scene) -> Vec<Seed<D>> {
                     }
                 }
             }
+            FluidRegion::LevelFill {
+                level,
+                polygon,
+                polygon_file,
+                spacing,
+                velocity,
+            } => {
+                let poly = match (polygon, polygon_file) {
+                    (Some(ring), _) => crate::polygon::Polygon {
+                        rings: vec![ring.clone()],
+                    },
+                    (None, Some(file)) => crate::polygon::Polygon::read_geojson(&base.join(file))?,
+                    (None, None) => unreachable!("validation requires polygon or polygon_file"),
+                };
+                let (lo, hi) = poly.bounds();
+                let (nx, dx) = cells(hi[0] - lo[0], *spacing);
+                let (ny, dy) = cells(hi[1] - lo[1], *spacing);
+                let h0 = coef * 0.5 * (dx + dy);
+                let lattice = lattice_sum::<2>([dx, dy], h0);
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let p = [lo[0] + (i as f64 + 0.5) * dx, lo[1] + (j as f64 + 0.5) * dy];
+                        if !poly.contains(p) {
+                            continue;
+                        }
+                        out.push(Seed {
+                            region: region_index,
+                            x: vector(&p),
+                            surface: *level,
+                            v: vector(velocity),
+                            area: dx * dy,
+                            h0,
+                            lattice,
+                        });
+                    }
+                }
+            }
+            FluidRegion::SurfaceRaster { path, spacing } => {
+                let field = format!("fluid[{region_index}].path");
+                let r = crate::terrain::read_raster(base, path, &field)?;
+                let lo = [r.x_min.max(scene.domain.min[0]), r.y_min.max(scene.domain.min[1])];
+                let hi = [r.x_max().min(scene.domain.max[0]), r.y_max().min(scene.domain.max[1])];
+                if hi[0] > lo[0] && hi[1] > lo[1] {
+                    let (nx, dx) = cells(hi[0] - lo[0], *spacing);
+                    let (ny, dy) = cells(hi[1] - lo[1], *spacing);
+                    let h0 = coef * 0.5 * (dx + dy);
+                    let lattice = lattice_sum::<2>([dx, dy], h0);
+                    for j in 0..ny {
+                        for i in 0..nx {
+                            let p = [lo[0] + (i as f64 + 0.5) * dx, lo[1] + (j as f64 + 0.5) * dy];
+                            let Some(surface) = r.value_at(p[0], p[1]) else {
+                                continue; // no data: dry
+                            };
+                            out.push(Seed {
+                                region: region_index,
+                                x: vector(&p),
+                                surface,
+                                v: Vector::<D>::zeros(),
+                                area: dx * dy,
+                                h0,
+                                lattice,
+                            });
+                        }
+                    }
+                }
+            }
         }
+        debug_assert!(out[region_start..].iter().all(|s| s.region == region_index));
     }
-    out
+    Ok(out)
 }
 
 /// Grid of bottom particles at cell centres of `[lo, hi]` with spacing about `spacing`.
@@ -414,8 +510,9 @@ fn bed_grid<const D: usize>(
 fn bottom<const D: usize>(
     scene: &Scene,
     base: &Path,
-) -> Result<Option<BottomParticles<D>>, SceneError> {
+) -> Result<(Option<BottomParticles<D>>, Option<spate_raster::Raster>), SceneError> {
     let mut b = BottomParticles::<D>::default();
+    let mut raster = None;
     let lo = &scene.domain.min;
     let hi = &scene.domain.max;
     let push = |b: &mut BottomParticles<D>, x: Vector<D>, e: f64, n: f64, h: f64, a: f64| {
@@ -426,7 +523,7 @@ fn bottom<const D: usize>(
         b.area.push(a);
     };
     match &scene.bed {
-        Bed::Flat { .. } => return Ok(None),
+        Bed::Flat { .. } => return Ok((None, None)),
         Bed::PlaneSlope {
             spacing,
             flat_until,
@@ -514,13 +611,34 @@ fn bottom<const D: usize>(
             let file = base.join(path);
             crate::bedfile::read::<D>(&file, &mut b)?;
         }
+        Bed::Raster {
+            path,
+            manning,
+            manning_raster,
+            spacing,
+            h_coefficient,
+        } => {
+            let spec = crate::terrain::RasterBed {
+                path,
+                manning: manning.unwrap_or(0.0),
+                manning_raster: manning_raster.as_deref(),
+                spacing: *spacing,
+                h_coefficient: *h_coefficient,
+            };
+            raster = Some(crate::terrain::raster_bottom::<D>(&spec, base, &mut b)?);
+        }
     }
     let uniform =
         b.elevation.windows(2).all(|w| w[0] == w[1]) && b.manning.windows(2).all(|w| w[0] == w[1]);
-    if uniform && !matches!(scene.bed, Bed::File { .. } | Bed::Blocks { .. }) {
-        return Ok(None);
+    if uniform
+        && !matches!(
+            scene.bed,
+            Bed::File { .. } | Bed::Blocks { .. } | Bed::Raster { .. }
+        )
+    {
+        return Ok((None, None));
     }
-    Ok(Some(b))
+    Ok((Some(b), raster))
 }
 
 fn flat_elevation(scene: &Scene) -> f64 {
@@ -546,8 +664,40 @@ pub fn solver_for<const D: usize>(scene: &Scene, state: &State<D>) -> Solver<D> 
 
 /// Build the initial state and its solver.
 pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, SceneError> {
-    let bottom = bottom::<D>(scene, base)?;
-    let seeds = seeds::<D>(scene);
+    let (bottom, bed_raster) = bottom::<D>(scene, base)?;
+    let seeds = seeds::<D>(scene, base)?;
+    if let Some(r) = &bed_raster {
+        // water over a cell without data (or off the raster) has no bed: an error, not a
+        // silently dropped particle
+        let mut problems = Vec::new();
+        for s in &seeds {
+            let (x, y) = (s.x[0], if D > 1 { s.x[1] } else { 0.0 });
+            let why = match r.cell_at(x, y) {
+                None => "lies outside the bed raster".to_string(),
+                Some((c, row)) if r.get(c, row).is_none() => format!(
+                    "lies on a nodata cell of the bed raster (column {}, row {})",
+                    c + 1,
+                    row + 1
+                ),
+                Some(_) => continue,
+            };
+            if problems.len() < 5 {
+                problems.push(crate::error::Problem {
+                    field: format!("fluid[{}]", s.region),
+                    value: format!("point ({x}, {y})"),
+                    expected: format!(
+                        "{why}; the water must lie where the bed raster has data (shrink the region or fill the DEM)"
+                    ),
+                });
+            }
+        }
+        if !problems.is_empty() {
+            return Err(SceneError::Invalid {
+                path: base.to_path_buf(),
+                problems,
+            });
+        }
+    }
     let beds: Vec<Option<f64>> = match &bottom {
         Some(b) => bed_elevation_at(b, &seeds.iter().map(|s| s.x).collect::<Vec<_>>()),
         None => vec![Some(flat_elevation(scene)); seeds.len()],
@@ -582,7 +732,7 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         });
     }
     let walls = walls::<D>(scene);
-    let open = open_boundaries::<D>(scene, base, f.id.len() as u64)?;
+    let open = open_boundaries::<D>(scene, base, f.id.len() as u64, bottom.as_ref())?;
     let mut state = State {
         fluid: f,
         bottom,

@@ -62,6 +62,16 @@ pub enum SceneError {
         /// What is wrong, with the column.
         message: String,
     },
+    /// A raster the scene names (bed, Manning, surface) is unreadable or malformed, or does
+    /// not fit the scene (`field` says which entry named it).
+    #[error("`{field}`: {source}")]
+    Raster {
+        /// The scene field that names the raster, e.g. `bed.path`.
+        field: String,
+        /// What is wrong with the file (names the file and the line or tag).
+        #[source]
+        source: spate_raster::RasterError,
+    },
 }
 
 fn list(problems: &[Problem]) -> String {

@@ -261,6 +261,28 @@ pub enum Bed {
         /// Path relative to the scene file's folder.
         path: String,
     },
+    /// 2-D bed from a terrain raster (ESRI ASCII grid `.asc` or GeoTIFF `.tif`): one bottom
+    /// particle at the centre of every cell with data (area `dx·dy`, `h_b =
+    /// h_coefficient·(dx + dy)/2`), or, with `spacing`, one per cell of a coarser grid laid
+    /// from the raster's south-west corner (elevation and Manning n the means of the raster
+    /// cells whose centres fall in it, area the coarse cell's, `h_b` from the coarse
+    /// spacing). Cells without data get no bottom particle; water over them is an error.
+    Raster {
+        /// Bed elevation raster, relative to the scene file's folder.
+        path: String,
+        /// Constant Manning coefficient (default 0); not with `manning_raster`.
+        #[serde(default)]
+        manning: Option<f64>,
+        /// Manning n raster on the same grid as `path` (same origin, cell size and shape).
+        #[serde(default)]
+        manning_raster: Option<String>,
+        /// Bottom-particle spacing coarser than the raster's cells (m); default: the cells.
+        #[serde(default)]
+        spacing: Option<f64>,
+        /// Bottom-particle smoothing coefficient.
+        #[serde(default = "default_coef")]
+        h_coefficient: f64,
+    },
 }
 
 /// One block of bottom particles.
@@ -350,6 +372,43 @@ pub enum BoundaryValues {
     /// or commas, `#` comments), times increasing, the last one at or after the end time;
     /// linearly interpolated.
     Series(String),
+    /// An inflow hydrograph: a CSV file of rows `t, Q` (s, m³/s; an optional header line
+    /// `t,Q`), converted to the boundary's depth and velocity by `depth_rule` with the
+    /// discharge per unit width `q = Q / W`, `W` the boundary's length (1 m in 1-D, where Q
+    /// is already per unit width). Linearly interpolated; must cover the whole run.
+    Discharge {
+        /// The CSV file, relative to the scene's folder.
+        path: String,
+        /// How the depth follows from `q` (default: critical depth).
+        #[serde(default)]
+        depth_rule: DepthRule,
+    },
+    /// An outflow stage hydrograph: a CSV file of rows `t, level` (s, m; an optional header
+    /// line `t,level`), the water surface elevation at the boundary. The imposed depth is
+    /// `level − b`, `b` the bed at the boundary's midpoint; the velocity follows from the water.
+    Stage {
+        /// The CSV file, relative to the scene's folder.
+        path: String,
+    },
+}
+
+/// How an inflow hydrograph's discharge per unit width `q` becomes a depth `d` and a
+/// velocity `u = q/d`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum DepthRule {
+    /// Critical depth `d = (q²/g)^(1/3)` (`u = √(g d)`): needs nothing but the boundary's
+    /// width, and is the depth a free inflow from a steeper reach or a weir takes.
+    #[default]
+    Critical,
+    /// Normal depth of a wide channel by Manning, `q = d^(5/3) √S / n`:
+    /// `d = (q n / √S)^(3/5)`, for an inflow from a long uniform reach.
+    Normal {
+        /// Manning coefficient of the reach upstream.
+        manning: f64,
+        /// Bed slope of the reach upstream (m/m, > 0).
+        slope: f64,
+    },
 }
 
 /// An open boundary with a buffer zone of particles behind it (SCHEME.md §8): water enters
@@ -485,6 +544,49 @@ pub enum FluidRegion {
         #[serde(default)]
         velocity: [f64; 2],
     },
+    /// 2-D still water at `level` inside a polygon (a reservoir behind a dam): particles on a
+    /// lattice of `spacing` over the polygon's bounding box, kept where they are inside the
+    /// polygon and the bed is below `level`; dry elsewhere.
+    LevelFill {
+        /// Water surface elevation (m).
+        level: f64,
+        /// The polygon's vertices `[x, y]`, closed (the last vertex repeats the first).
+        #[serde(default)]
+        polygon: Option<Vec<[f64; 2]>>,
+        /// A GeoJSON file holding the polygon (a `Polygon`, a `Feature` with one, or a
+        /// `FeatureCollection` with exactly one polygon feature; holes are respected),
+        /// relative to the scene's folder. Give this or `polygon`.
+        #[serde(default)]
+        polygon_file: Option<String>,
+        /// Particle spacing (m).
+        spacing: f64,
+        /// Velocity (m/s).
+        #[serde(default)]
+        velocity: [f64; 2],
+    },
+    /// 2-D water whose surface elevation is a raster (`.asc` or `.tif`): particles on a
+    /// lattice of `spacing` over the raster's extent (inside the domain), with the surface
+    /// of the cell each lies in; cells without data, and points where the surface is not
+    /// above the bed, are dry.
+    SurfaceRaster {
+        /// The surface elevation raster, relative to the scene's folder.
+        path: String,
+        /// Particle spacing (m).
+        spacing: f64,
+    },
+}
+
+impl FluidRegion {
+    /// The particle spacing of the region.
+    pub fn spacing(&self) -> f64 {
+        match self {
+            FluidRegion::Block1d { spacing, .. }
+            | FluidRegion::Block2d { spacing, .. }
+            | FluidRegion::Circle { spacing, .. }
+            | FluidRegion::LevelFill { spacing, .. }
+            | FluidRegion::SurfaceRaster { spacing, .. } => *spacing,
+        }
+    }
 }
 
 /// Outputs of a run. Each is switched on here; the CSV frames are on unless turned off.
@@ -515,6 +617,39 @@ pub struct Output {
     /// 2-D depth map) and of the gauge series at the end.
     #[serde(default)]
     pub plots: bool,
+    /// Flood maps: per-cell maxima, arrival time and duration wet over every step, written
+    /// as GeoTIFF, ESRI ASCII grid and PNG at each frame and at the end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flood_maps: Option<FloodMapSpec>,
+}
+
+/// The grid and threshold of the flood maps. Without `dx` the grid is the bed raster's own
+/// (same origin, cells and shape); a scene without a raster bed must give `dx`. With `dx`
+/// the grid starts at `origin` (default: the bed raster's south-west corner, else the
+/// domain's) and covers the domain box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloodMapSpec {
+    /// Cell width (m).
+    #[serde(default)]
+    pub dx: Option<f64>,
+    /// Cell height (m); default `dx`. In 1-D the grid is one row.
+    #[serde(default)]
+    pub dy: Option<f64>,
+    /// South-west corner of the grid `[x, y]` (in 1-D `[x]`).
+    #[serde(default)]
+    pub origin: Option<Vec<f64>>,
+    /// A cell is wet when its depth exceeds this (m; default 0.01, 1 cm): the arrival time
+    /// is the first time it is wet, the duration the total time wet.
+    #[serde(default = "default_wet_threshold")]
+    pub threshold: f64,
+    /// PNG maps beside the rasters (default on).
+    #[serde(default = "default_true")]
+    pub png: bool,
+}
+
+fn default_wet_threshold() -> f64 {
+    0.01
 }
 
 /// Cell size of an output grid.
@@ -551,6 +686,7 @@ impl Default for Output {
             gauges: Vec::new(),
             gauge_interval: None,
             plots: false,
+            flood_maps: None,
         }
     }
 }

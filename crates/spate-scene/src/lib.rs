@@ -10,6 +10,9 @@ mod bedfile;
 mod build;
 mod error;
 mod format;
+mod hydrograph;
+mod polygon;
+mod terrain;
 mod seriesfile;
 mod table;
 mod validate;
@@ -17,7 +20,10 @@ mod validate;
 pub use build::{build_run, params, solver_for, Run, Simulation};
 pub use error::{Problem, SceneError};
 pub use format::*;
+pub use terrain::flood_map_grid;
 pub use validate::validate;
+/// The raster type of bed, Manning and surface rasters and of the flood maps.
+pub use spate_raster::{Format as RasterFormat, Raster};
 
 use sha2::{Digest, Sha256};
 use std::path::{Component, Path};
@@ -67,7 +73,9 @@ impl Scene {
             match region {
                 FluidRegion::Block1d { spacing, .. }
                 | FluidRegion::Block2d { spacing, .. }
-                | FluidRegion::Circle { spacing, .. } => *spacing *= factor,
+                | FluidRegion::Circle { spacing, .. }
+                | FluidRegion::LevelFill { spacing, .. }
+                | FluidRegion::SurfaceRaster { spacing, .. } => *spacing *= factor,
             }
         }
         match &mut self.bed {
@@ -75,7 +83,10 @@ impl Scene {
             | Bed::Parabolic { spacing, .. }
             | Bed::Paraboloid { spacing, .. } => *spacing *= factor,
             Bed::Blocks { blocks } => blocks.iter_mut().for_each(|b| b.spacing *= factor),
-            Bed::Flat { .. } | Bed::File { .. } => {}
+            Bed::Raster {
+                spacing: Some(s), ..
+            } => *s *= factor,
+            Bed::Flat { .. } | Bed::File { .. } | Bed::Raster { .. } => {}
         }
         for b in &mut self.open_boundaries {
             match b {
@@ -98,18 +109,46 @@ impl Scene {
         }
     }
 
-    /// Files the scene reads besides itself, relative to its folder (bed file, then the
-    /// open boundaries' series files, each once).
+    /// Files the scene reads besides itself, relative to its folder (bed file or rasters,
+    /// then the fluid regions' polygon files and surface rasters, then the open boundaries'
+    /// series and hydrograph files, each once).
     pub fn referenced_files(&self) -> Vec<String> {
-        let mut files = Vec::new();
-        if let Bed::File { path } = &self.bed {
-            files.push(path.clone());
+        let mut files: Vec<String> = Vec::new();
+        let mut add = |p: &String| {
+            if !files.contains(p) {
+                files.push(p.clone());
+            }
+        };
+        match &self.bed {
+            Bed::File { path } => add(path),
+            Bed::Raster {
+                path,
+                manning_raster,
+                ..
+            } => {
+                add(path);
+                if let Some(m) = manning_raster {
+                    add(m);
+                }
+            }
+            _ => {}
+        }
+        for r in &self.fluid {
+            match r {
+                FluidRegion::LevelFill {
+                    polygon_file: Some(p),
+                    ..
+                } => add(p),
+                FluidRegion::SurfaceRaster { path, .. } => add(path),
+                _ => {}
+            }
         }
         for b in &self.open_boundaries {
-            if let BoundaryValues::Series(path) = b.values() {
-                if !files.contains(path) {
-                    files.push(path.clone());
-                }
+            match b.values() {
+                BoundaryValues::Series(path)
+                | BoundaryValues::Discharge { path, .. }
+                | BoundaryValues::Stage { path } => add(path),
+                BoundaryValues::Steady { .. } => {}
             }
         }
         files

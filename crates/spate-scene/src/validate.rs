@@ -75,6 +75,19 @@ impl Check {
         }
     }
 
+    /// A raster file name: a safe relative path ending in `.asc`, `.tif` or `.tiff`.
+    fn raster_path(&mut self, field: &str, path: &str) {
+        if let Some(why) = crate::unsafe_relative_path(path) {
+            self.fail(field, path, &why);
+        } else if spate_raster::Format::from_path(std::path::Path::new(path)).is_none() {
+            self.fail(
+                field,
+                path,
+                "must name an ESRI ASCII grid (.asc) or a GeoTIFF (.tif, .tiff)",
+            );
+        }
+    }
+
     fn coefficient(&mut self, field: impl Into<String>, v: f64) {
         if !(v.is_finite() && (0.5..=10.0).contains(&v)) {
             self.fail(
@@ -290,6 +303,39 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 c.fail("bed.path", path, &why);
             }
         }
+        Bed::Raster {
+            path,
+            manning,
+            manning_raster,
+            spacing,
+            h_coefficient,
+        } => {
+            if dim != 2 {
+                c.fail(
+                    "bed.type",
+                    "raster",
+                    "is a 2-D bed; use plane_slope, parabolic or file in 1-D",
+                );
+            }
+            c.raster_path("bed.path", path);
+            if let Some(m) = manning_raster {
+                c.raster_path("bed.manning_raster", m);
+                if manning.is_some() {
+                    c.fail(
+                        "bed.manning",
+                        manning,
+                        "give either `manning` (a constant) or `manning_raster`, not both",
+                    );
+                }
+            }
+            if let Some(n) = manning {
+                c.non_negative("bed.manning", *n);
+            }
+            if let Some(s) = spacing {
+                c.positive("bed.spacing", *s);
+            }
+            c.coefficient("bed.h_coefficient", *h_coefficient);
+        }
     }
     for (k, w) in s.walls.iter().enumerate() {
         let f = format!("walls[{k}]");
@@ -389,6 +435,34 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     c.fail(format!("{f}.values.series"), path, &why);
                 }
             }
+            BoundaryValues::Discharge { path, depth_rule } => {
+                if let Some(why) = crate::unsafe_relative_path(path) {
+                    c.fail(format!("{f}.values.discharge.path"), path, &why);
+                }
+                if b.flow() != FlowKind::Inflow {
+                    c.fail(
+                        format!("{f}.values"),
+                        "discharge",
+                        "a discharge hydrograph drives an inflow; use `stage` (or `series`) at an outflow",
+                    );
+                }
+                if let DepthRule::Normal { manning, slope } = depth_rule {
+                    c.positive(format!("{f}.values.discharge.depth_rule.normal.manning"), *manning);
+                    c.positive(format!("{f}.values.discharge.depth_rule.normal.slope"), *slope);
+                }
+            }
+            BoundaryValues::Stage { path } => {
+                if let Some(why) = crate::unsafe_relative_path(path) {
+                    c.fail(format!("{f}.values.stage.path"), path, &why);
+                }
+                if b.flow() != FlowKind::Outflow {
+                    c.fail(
+                        format!("{f}.values"),
+                        "stage",
+                        "a stage hydrograph drives an outflow; use `discharge` (or `series`) at an inflow",
+                    );
+                }
+            }
         }
         // the buffer zone, two rows behind the boundary, must lie inside the domain box
         let behind = 2.0 * spacing;
@@ -461,6 +535,48 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     (g.dx, g.dy),
                     "gives more than 4·10^7 grid cells; use larger cells",
                 );
+            }
+        }
+    }
+    if let Some(fm) = &o.flood_maps {
+        let f = "output.flood_maps";
+        if let Some(dx) = fm.dx {
+            c.positive(format!("{f}.dx"), dx);
+        } else if !matches!(s.bed, Bed::Raster { .. }) {
+            c.fail(
+                format!("{f}.dx"),
+                "null",
+                "is needed without a raster bed (the maps are on the bed raster's grid otherwise)",
+            );
+        }
+        if let Some(dy) = fm.dy {
+            c.positive(format!("{f}.dy"), dy);
+            if fm.dx.is_none() {
+                c.fail(format!("{f}.dy"), dy, "needs `dx` too");
+            }
+        }
+        if let Some(o) = &fm.origin {
+            if c.len(&format!("{f}.origin"), o, dim) && fm.dx.is_none() {
+                c.fail(format!("{f}.origin"), o, "needs `dx` too");
+            }
+        }
+        c.positive(format!("{f}.threshold"), fm.threshold);
+        if let (Some(dx), true) = (fm.dx, dom_ok) {
+            let dy = fm.dy.unwrap_or(dx);
+            if dx > 0.0 && dy > 0.0 {
+                let cells = (s.domain.max[0] - s.domain.min[0]) / dx
+                    * if dim == 2 {
+                        (s.domain.max[1] - s.domain.min[1]) / dy
+                    } else {
+                        1.0
+                    };
+                if cells > 4e7 {
+                    c.fail(
+                        format!("{f}.dx"),
+                        dx,
+                        "gives more than 4·10^7 map cells; use larger cells",
+                    );
+                }
             }
         }
     }
@@ -598,12 +714,63 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     );
                 }
             }
+            FluidRegion::LevelFill {
+                level,
+                polygon,
+                polygon_file,
+                spacing,
+                velocity,
+            } => {
+                if dim != 2 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "level_fill",
+                        "is a 2-D region; use block_1d in 1-D",
+                    );
+                    continue;
+                }
+                c.finite(format!("{f}.level"), *level);
+                c.positive(format!("{f}.spacing"), *spacing);
+                c.finite_all(&format!("{f}.velocity"), velocity);
+                match (polygon, polygon_file) {
+                    (Some(ring), None) => {
+                        if let Some(why) = crate::polygon::ring_problem(ring) {
+                            c.fail(format!("{f}.polygon"), ring, &format!("the polygon {why}"));
+                        } else if ring.iter().any(|p| !inside(p)) {
+                            c.fail(format!("{f}.polygon"), ring, "must lie inside the domain box");
+                        }
+                    }
+                    (None, Some(file)) => {
+                        if let Some(why) = crate::unsafe_relative_path(file) {
+                            c.fail(format!("{f}.polygon_file"), file, &why);
+                        }
+                    }
+                    (Some(_), Some(file)) => c.fail(
+                        format!("{f}.polygon_file"),
+                        file,
+                        "give either `polygon` or `polygon_file`, not both",
+                    ),
+                    (None, None) => c.fail(
+                        f.clone(),
+                        "no polygon",
+                        "needs `polygon` (closed list of [x, y]) or `polygon_file` (GeoJSON)",
+                    ),
+                }
+            }
+            FluidRegion::SurfaceRaster { path, spacing } => {
+                if dim != 2 {
+                    c.fail(
+                        format!("{f}.type"),
+                        "surface_raster",
+                        "is a 2-D region; use block_1d in 1-D",
+                    );
+                    continue;
+                }
+                c.raster_path(&format!("{f}.path"), path);
+                c.positive(format!("{f}.spacing"), *spacing);
+            }
         }
-        let spacing = match r {
-            FluidRegion::Block1d { spacing, .. }
-            | FluidRegion::Block2d { spacing, .. }
-            | FluidRegion::Circle { spacing, .. } => *spacing,
-        };
+        let spacing = r.spacing();
         if dom_ok && spacing.is_finite() && spacing > 0.0 {
             let cells: f64 = (0..dim)
                 .map(|d| (s.domain.max[d] - s.domain.min[d]) / spacing)

@@ -14,12 +14,31 @@ use tracing::{error, info, warn};
 
 use crate::events::{self, JsonLines, EVENT_TARGET as EV};
 use crate::exit::Exit;
+use crate::floodmaps::{FloodMapper, FloodMaps};
 use crate::frames::frame_of;
 use crate::outputs::Outputs;
 use crate::spec::{jobs_exit, signal_name, Control, Notice, Outcome, RunSpec};
 
 /// Version written into checkpoint headers.
 pub const SOLVER_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// What a checkpoint holds: the solver state, then (only when the scene has flood maps) the
+/// flood-map accumulators. Without flood maps the payload is exactly the state's bytes, as
+/// before flood maps existed; a checkpoint without the tail loads with `flood: None`.
+#[derive(serde::Deserialize)]
+struct Payload<const D: usize> {
+    state: State<D>,
+    #[serde(default, deserialize_with = "spate_sph::open::tolerant_tail")]
+    flood: Option<FloodMaps>,
+}
+
+/// The borrowed form of [`Payload`] that saving writes (same bytes).
+#[derive(serde::Serialize)]
+struct PayloadRef<'a, const D: usize> {
+    state: &'a State<D>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    flood: Option<&'a FloodMaps>,
+}
 
 /// A failure that ends the run with `exit`.
 #[derive(Debug)]
@@ -259,10 +278,7 @@ fn drive(
 ) -> Result<(Exit, String), Fail> {
     let scene =
         Scene::from_path(&spec.scene).map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
-    let base = match spec.scene.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let base = scene_base(&spec.scene);
     let hash = spate_scene::scene_hash(&scene, &base)
         .map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?;
     let sim = scene
@@ -275,6 +291,14 @@ fn drive(
         Simulation::D2(run) => {
             Driver::<2>::new(spec, control, &scene, hash, attempt, attempt_index)?.go(run, reached)
         }
+    }
+}
+
+/// The folder a scene's relative paths resolve against (the scene file's folder).
+fn scene_base(scene: &Path) -> PathBuf {
+    match scene.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
     }
 }
 
@@ -299,12 +323,14 @@ struct Driver<'a, const D: usize> {
     next_sim_ckpt: u64,
     attempt_index: Option<usize>,
     fast: Option<Arc<FastStop<D>>>,
+    /// The flood maps (`output.flood_maps`), accumulated after every step.
+    flood: Option<FloodMapper<D>>,
 }
 
 /// Shared between the run loop and the fast-stop watcher thread.
 struct FastStop<const D: usize> {
     /// The state before the step in progress (a consistent, resumable state).
-    snapshot: Mutex<Option<State<D>>>,
+    snapshot: Mutex<Option<(State<D>, Option<FloodMaps>)>>,
     /// Held by whoever writes frames or checkpoints.
     io: Mutex<()>,
     /// Whether the run loop is inside `Solver::step`.
@@ -340,6 +366,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             next_sim_ckpt: 0,
             attempt_index,
             fast: None,
+            flood: None,
         })
     }
 
@@ -357,7 +384,7 @@ impl<'a, const D: usize> Driver<'a, D> {
     fn choose_start(
         &self,
         expect: &Expect,
-    ) -> Result<Option<spate_checkpoint::Loaded<State<D>>>, Fail> {
+    ) -> Result<Option<spate_checkpoint::Loaded<Payload<D>>>, Fail> {
         let existing = self.store.list().map_err(|e| ckpt_fail(&e))?;
         let dir = self.store.dir().display().to_string();
         match self.spec.restart {
@@ -398,7 +425,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             mode => {
                 let loaded = self
                     .store
-                    .load_latest::<State<D>>(expect)
+                    .load_latest::<Payload<D>>(expect)
                     .map_err(|e| ckpt_fail(&e))?;
                 if loaded.is_none() && mode == 1 {
                     return Err(Fail::new(
@@ -423,6 +450,7 @@ impl<'a, const D: usize> Driver<'a, D> {
         // From the scene's initial state, which every attempt rebuilds: the same plot axes and
         // colour scale for the whole run.
         let scales = crate::outputs::plot_scales(&fresh.state, rho_w, fresh.solver.params().g);
+        let mut resumed_flood = None;
         let (mut solver, mut state, resumed_from): (Solver<D>, State<D>, Option<PathBuf>) =
             match start {
                 None => (fresh.solver, fresh.state, None),
@@ -434,7 +462,8 @@ impl<'a, const D: usize> Driver<'a, D> {
                         self.quarantine_after(loaded.meta.step)?;
                     }
                     drop(fresh);
-                    let state = loaded.value;
+                    let state = loaded.value.state;
+                    resumed_flood = loaded.value.flood;
                     let solver = spate_scene::solver_for::<D>(self.scene, &state);
                     let t = solver.model().tag(D);
                     if t != tag {
@@ -500,6 +529,26 @@ impl<'a, const D: usize> Driver<'a, D> {
             Outputs::open(self.scene, self.spec.output_dir(), next, &state, scales)
                 .map_err(|e| output_fail(&e))?,
         );
+        if let Some(grid) = spate_scene::flood_map_grid(self.scene, &scene_base(&self.spec.scene))
+            .map_err(|e| Fail::new(Exit::BadInput, e.to_string()))?
+        {
+            let fm = self.scene.output.flood_maps.as_ref();
+            if resumed_from.is_some() && resumed_flood.is_none() {
+                warn!("the checkpoint holds no flood maps (written before they were switched on?): the maps start at t = {} s", state.time);
+            }
+            let mapper = FloodMapper::open(
+                &grid,
+                fm.map_or(0.01, |f| f.threshold),
+                fm.map_or(true, |f| f.png),
+                &self.scene.name,
+                &self.spec.output_dir(),
+                &state,
+                rho_w,
+                resumed_flood.take(),
+            )
+            .map_err(|e| output_fail(&e))?;
+            self.flood = Some(mapper);
+        }
         reached.frames = state.next_output;
         if resumed_from.is_none() {
             // A new run: frame 0 at t = 0 and a first checkpoint (which also measures the
@@ -571,7 +620,7 @@ impl<'a, const D: usize> Driver<'a, D> {
                         .lock()
                         .unwrap_or_else(|p| p.into_inner())
                         .take();
-                    let Some(state) = snap else {
+                    let Some((state, maps)) = snap else {
                         fast.claimed.store(false, Ordering::SeqCst);
                         drop(io);
                         continue;
@@ -587,7 +636,11 @@ impl<'a, const D: usize> Driver<'a, D> {
                         ..meta0.clone()
                     };
                     let t = Instant::now();
-                    let (code, reason) = match store.save(&meta, &state) {
+                    let payload = PayloadRef {
+                        state: &state,
+                        flood: maps.as_ref(),
+                    };
+                    let (code, reason) = match store.save(&meta, &payload) {
                         Ok(saved) => {
                             let seconds = t.elapsed().as_secs_f64();
                             info!(target: EV, event = "checkpoint", file = %saved.path.display(), bytes = saved.bytes,
@@ -686,7 +739,8 @@ impl<'a, const D: usize> Driver<'a, D> {
             if let (Some(f), Some(threshold)) = (&self.fast, self.spec.fast_stop_above) {
                 if self.step_max >= threshold.as_secs_f64() {
                     let copy = state.clone();
-                    *f.snapshot.lock().unwrap_or_else(|p| p.into_inner()) = Some(copy);
+                    let maps = self.flood.as_ref().map(|m| m.maps.clone());
+                    *f.snapshot.lock().unwrap_or_else(|p| p.into_inner()) = Some((copy, maps));
                     f.in_step.store(true, Ordering::SeqCst);
                 }
             }
@@ -726,12 +780,18 @@ impl<'a, const D: usize> Driver<'a, D> {
             if let Some(o) = self.outputs.as_mut() {
                 o.after_step(state).map_err(|e| output_fail(&e))?;
             }
+            if let Some(fm) = self.flood.as_mut() {
+                fm.after_step(state, report.dt);
+            }
             if let Some(k) = report.output {
                 debug_assert_eq!(k + 1, state.next_output);
                 self.frame(state, rho_w)?;
                 reached.frames = state.next_output;
             }
             if report.finished {
+                if let Some(fm) = &self.flood {
+                    fm.write().map_err(|e| output_fail(&e))?;
+                }
                 self.checkpoint(&tag, state, "final", reached)?;
                 if let Some(o) = self.outputs.take() {
                     o.finish().map_err(|e| output_fail(&e))?;
@@ -855,6 +915,9 @@ impl<'a, const D: usize> Driver<'a, D> {
             .as_ref()
             .map(|f| f.io.lock().unwrap_or_else(|p| p.into_inner()));
         let frame = frame_of(state, rho_w);
+        if let Some(fm) = &self.flood {
+            fm.write().map_err(|e| output_fail(&e))?;
+        }
         if let Some(o) = self.outputs.as_mut() {
             o.write_frame(&frame, state, state.dt_prev)
                 .map_err(|e| output_fail(&e))?;
@@ -889,7 +952,11 @@ impl<'a, const D: usize> Driver<'a, D> {
         }
         let meta = self.meta(tag, state);
         let t = Instant::now();
-        let saved = match self.store.save(&meta, state) {
+        let payload = PayloadRef {
+            state,
+            flood: self.flood.as_ref().map(|f| &f.maps),
+        };
+        let saved = match self.store.save(&meta, &payload) {
             Ok(s) => s,
             Err(CheckpointError::Rotate {
                 saved,

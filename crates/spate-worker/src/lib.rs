@@ -27,6 +27,7 @@
 
 mod driver;
 pub mod events;
+pub mod floodmaps;
 mod exit;
 pub mod frames;
 pub mod outputs;

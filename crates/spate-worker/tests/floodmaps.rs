@@ -1,0 +1,147 @@
+//! Flood maps through the run loop: the maximum-depth and arrival-time maps of the 1-D
+//! dry-bed dam break against Ritter's exact solution (its maximum over time, its front),
+//! and a run stopped twice and resumed ends with the same map bytes as a run never stopped.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+
+use spate_exact::Ritter;
+use spate_raster::Raster;
+use spate_worker::{run, Control, Exit, Notice, Outcome, RunSpec, StderrLog};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn scene() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flood-1d.json")
+}
+
+fn attempt(dir: &Path, stop_at: Option<u64>, threads: usize) -> Outcome {
+    let cell: Arc<OnceLock<Weak<Control>>> = Arc::new(OnceLock::new());
+    let c2 = Arc::clone(&cell);
+    let control = Arc::new(Control::new().on_notice(move |n| {
+        if let (Notice::Step { step, .. }, Some(at)) = (n, stop_at) {
+            if *step == at {
+                if let Some(c) = c2.get().and_then(Weak::upgrade) {
+                    c.request_stop(libc::SIGTERM);
+                }
+            }
+        }
+    }));
+    cell.set(Arc::downgrade(&control)).expect("set once");
+    let mut s = RunSpec::new(scene(), dir);
+    s.stderr = StderrLog::Off;
+    s.threads = Some(threads);
+    run(s, &control)
+}
+
+fn maps(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let d = dir.join("output/flood_maps");
+    let mut m = BTreeMap::new();
+    for e in std::fs::read_dir(&d).expect("flood_maps folder").flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        m.insert(name, std::fs::read(e.path()).expect("read map"));
+    }
+    m
+}
+
+fn reference() -> &'static (tempfile::TempDir, BTreeMap<String, Vec<u8>>) {
+    static R: OnceLock<(tempfile::TempDir, BTreeMap<String, Vec<u8>>)> = OnceLock::new();
+    R.get_or_init(|| {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let o = attempt(tmp.path(), None, 1);
+        assert_eq!(o.exit, Exit::Done, "reference run: {}", o.reason);
+        let m = maps(tmp.path());
+        (tmp, m)
+    })
+}
+
+#[test]
+fn maximum_depth_and_arrival_match_ritter() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (tmp, files) = reference();
+    for stem in [
+        "max_depth",
+        "max_speed",
+        "max_depth_speed",
+        "max_surface",
+        "arrival_time",
+        "duration_wet",
+        "time_of_max_depth",
+    ] {
+        for ext in ["tif", "asc", "png"] {
+            assert!(files.contains_key(&format!("{stem}.{ext}")), "{stem}.{ext}");
+        }
+    }
+    let dir = tmp.path().join("output/flood_maps");
+    let depth = Raster::read(&dir.join("max_depth.asc")).expect("max depth");
+    let arrival = Raster::read(&dir.join("arrival_time.tif")).expect("arrival");
+    assert_eq!((depth.ncols, depth.nrows, depth.dx), (100, 1, 20.0));
+    let (hl, x0, g, t_end, thr) = (10.0, 1000.0, 9.81, 40.0, 0.01);
+    let exact = Ritter::new(g, hl, x0).expect("Ritter");
+    // the maximum over time of the exact depth, by brute force over 4001 times
+    let exact_max = |x: f64| {
+        (0..=4000)
+            .map(|k| exact.state(x, t_end * k as f64 / 4000.0).0)
+            .fold(0.0_f64, f64::max)
+    };
+    // exact arrival of depth > thr: (2c − ξ/t)²/(9g) = thr  ⇒  t = ξ / (2c − 3√(g thr))
+    let c = (g * hl).sqrt();
+    let exact_arrival = |x: f64| (x - x0) / (2.0 * c - 3.0 * (g * thr).sqrt());
+    let (mut worst_d, mut worst_a, mut n_a) = (0.0_f64, 0.0_f64, 0);
+    let (mut sum_d, mut n_d) = (0.0, 0);
+    for col in 0..depth.ncols {
+        let (x, _) = depth.centre(col, 0);
+        // away from the domain's open ends (rarefaction from x = 0 reaches 200 m at ~20 s)
+        if !(300.0..=1500.0).contains(&x) {
+            continue;
+        }
+        let want = exact_max(x);
+        let got = depth.get(col, 0).expect("wet cell");
+        let e = (got - want).abs() / hl;
+        worst_d = worst_d.max(e);
+        sum_d += e;
+        n_d += 1;
+        if x > x0 + 50.0 && x < x0 + 0.8 * 2.0 * c * t_end {
+            let ta = arrival.get(col, 0).expect("arrived");
+            let want_a = exact_arrival(x);
+            worst_a = worst_a.max((ta - want_a).abs() / want_a);
+            n_a += 1;
+        }
+    }
+    eprintln!(
+        "max depth vs max-over-time Ritter: mean |error|/hl {:.4}, worst {:.4} ({n_d} cells); arrival worst relative error {:.4} ({n_a} cells)",
+        sum_d / n_d as f64,
+        worst_d,
+        worst_a
+    );
+    assert!(n_d > 50 && n_a > 20);
+    assert!(sum_d / (n_d as f64) < 0.02, "mean max-depth error {}", sum_d / n_d as f64);
+    assert!(worst_d < 0.08, "worst max-depth error {worst_d}");
+    assert!(worst_a < 0.15, "worst arrival error {worst_a}");
+    // never-wet cells (beyond the front at 40 s) carry nodata
+    let far = depth.cell_at(1990.0, 0.0).expect("cell");
+    assert_eq!(depth.get(far.0, far.1), None);
+    assert_eq!(arrival.get(far.0, far.1), None);
+}
+
+#[test]
+fn a_stopped_and_resumed_run_writes_the_same_maps() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (_, want) = reference();
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let first = attempt(tmp.path(), Some(13), 2);
+    assert_eq!(first.exit, Exit::Checkpointed, "{}", first.reason);
+    let second = attempt(tmp.path(), Some(first.step.expect("step") + 40), 1);
+    assert_eq!(second.exit, Exit::Checkpointed, "{}", second.reason);
+    let last = attempt(tmp.path(), None, 2);
+    assert_eq!(last.exit, Exit::Done, "{}", last.reason);
+    let got = maps(tmp.path());
+    assert_eq!(
+        got.keys().collect::<Vec<_>>(),
+        want.keys().collect::<Vec<_>>()
+    );
+    for (k, v) in want {
+        assert!(got.get(k) == Some(v), "{k} differs from the uninterrupted run");
+    }
+}

@@ -64,10 +64,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Raster> {
         let num = |what: &str| -> Result<f64> {
             match val.parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(err(
-                    line,
-                    format!("`{key}` is `{val}`, expected {what}"),
-                )),
+                _ => Err(err(line, format!("`{key}` is `{val}`, expected {what}"))),
             }
         };
         let count = || -> Result<usize> {
@@ -126,7 +123,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Raster> {
         if slot.is_some() {
             return Err(err(line, format!("`{key}` given twice")));
         }
-        *slot = Some((num("a coordinate")?, k.ends_with("center") || k.ends_with("centre")));
+        *slot = Some((
+            num("a coordinate")?,
+            k.ends_with("center") || k.ends_with("centre"),
+        ));
     }
     let header_end = lines.peek().map_or(text.lines().count(), |l| l.0);
     let missing = |what: &str| err(header_end.max(1), format!("the header has no `{what}`"));
@@ -251,7 +251,10 @@ mod tests {
     fn reads_corner_and_centre_headers() {
         let t = "ncols 3\nnrows 2\nxllcorner 10\nyllcorner 20\ncellsize 5\nNODATA_value -9999\n1 2 3\n4 -9999 6\n";
         let r = parse(t, p()).unwrap();
-        assert_eq!((r.ncols, r.nrows, r.x_min, r.y_min, r.dx), (3, 2, 10.0, 20.0, 5.0));
+        assert_eq!(
+            (r.ncols, r.nrows, r.x_min, r.y_min, r.dx),
+            (3, 2, 10.0, 20.0, 5.0)
+        );
         assert_eq!(r.get(0, 0), Some(1.0));
         assert_eq!(r.get(1, 1), None);
         assert_eq!(r.centre(0, 1), (12.5, 22.5));
@@ -271,27 +274,55 @@ mod tests {
         assert_eq!(back.values[3], -9999.0);
         assert_eq!(back.get(0, 1), None);
         assert_eq!(back.values[5], 1.0 / 3.0);
-        assert_eq!((back.dx, back.dy, back.x_min, back.y_min), (0.25, 0.5, 0.1, -3.3));
+        assert_eq!(
+            (back.dx, back.dy, back.x_min, back.y_min),
+            (0.25, 0.5, 0.1, -3.3)
+        );
     }
 
     #[test]
     fn malformed_grids_say_where_and_what() {
         let head = "ncols 3\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n";
-        let e = parse(&format!("{head}1 2 3\n4 5\n"), p()).unwrap_err().to_string();
-        assert!(e.contains("dem.asc: line 7") && e.contains("ends after 5 values") && e.contains("needs 6"), "{e}");
-        let e = parse(&format!("{head}1 2 3\n4 5 6 7\n"), p()).unwrap_err().to_string();
-        assert!(e.contains("line 7") && e.contains("more values") && e.contains("`7`"), "{e}");
-        let e = parse(&format!("{head}1 2 x3\n4 5 6\n"), p()).unwrap_err().to_string();
-        assert!(e.contains("line 6") && e.contains("`x3`, not a number") && e.contains("row 1, column 3"), "{e}");
+        let e = parse(&format!("{head}1 2 3\n4 5\n"), p())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("dem.asc: line 7")
+                && e.contains("ends after 5 values")
+                && e.contains("needs 6"),
+            "{e}"
+        );
+        let e = parse(&format!("{head}1 2 3\n4 5 6 7\n"), p())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 7") && e.contains("more values") && e.contains("`7`"),
+            "{e}"
+        );
+        let e = parse(&format!("{head}1 2 x3\n4 5 6\n"), p())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 6")
+                && e.contains("`x3`, not a number")
+                && e.contains("row 1, column 3"),
+            "{e}"
+        );
         let e = parse("ncols 3\nnrows two\n", p()).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("whole number"), "{e}");
-        let e = parse("ncols 3\nnrows 2\nxllcorner 0\ncellsize 1\n1 2 3 4 5 6\n", p())
-            .unwrap_err()
-            .to_string();
+        let e = parse(
+            "ncols 3\nnrows 2\nxllcorner 0\ncellsize 1\n1 2 3 4 5 6\n",
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("yllcorner or yllcenter"), "{e}");
-        let e = parse("ncols 1\nnrows 1\nxllcorner 0\nyllcorner 0\ncellsize -1\n0\n", p())
-            .unwrap_err()
-            .to_string();
+        let e = parse(
+            "ncols 1\nnrows 1\nxllcorner 0\nyllcorner 0\ncellsize -1\n0\n",
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("line 5") && e.contains("> 0"), "{e}");
     }
 }

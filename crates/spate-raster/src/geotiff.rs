@@ -97,7 +97,10 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Raster> {
             if t.len() > 6 {
                 return Err(bad(
                     at(TIEPOINT),
-                    format!("has {} tie points; only one (a north-up grid) is supported", t.len() / 6),
+                    format!(
+                        "has {} tie points; only one (a north-up grid) is supported",
+                        t.len() / 6
+                    ),
                 ));
             }
             (s[0], s[1], t[3], t[4], t[0], t[1])
@@ -148,7 +151,10 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Raster> {
             let e = keys.get(4 + 4 * k..8 + 4 * k).ok_or_else(|| {
                 bad(
                     at(GEOKEYS),
-                    format!("declares {n} keys but holds {}", keys.len().saturating_sub(4) / 4),
+                    format!(
+                        "declares {n} keys but holds {}",
+                        keys.len().saturating_sub(4) / 4
+                    ),
                 )
             })?;
             if e[0] == 1025 && e[1] == 0 && e[3] == 2 {
@@ -171,12 +177,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Raster> {
             match s.parse::<f64>() {
                 Ok(v) if v.is_nan() => None, // NaN cells are no data anyway
                 Ok(v) => Some(v),
-                Err(_) => {
-                    return Err(bad(
-                        at(GDAL_NODATA),
-                        format!("is `{s}`; expected a number"),
-                    ))
-                }
+                Err(_) => return Err(bad(at(GDAL_NODATA), format!("is `{s}`; expected a number"))),
             }
         }
     };
@@ -233,7 +234,11 @@ pub fn encode(r: &Raster, path: &Path) -> Result<Vec<u8>> {
         message: format!("{} rows do not fit a TIFF", r.nrows),
     })?;
     let values: Vec<f64> = match r.nodata {
-        Some(nd) => r.values.iter().map(|v| if v.is_nan() { nd } else { *v }).collect(),
+        Some(nd) => r
+            .values
+            .iter()
+            .map(|v| if v.is_nan() { nd } else { *v })
+            .collect(),
         None => r.values.clone(),
     };
     let mut out = Cursor::new(Vec::new());
@@ -291,10 +296,15 @@ mod tests {
         let r = Raster::filled(0.0, 0.0, 1.0, 1.0, 30, 20, None, 1.5);
         let p = Path::new("dem.tif");
         let bytes = encode(&r, p).unwrap();
-        let e = decode(&bytes[..bytes.len() / 2], p).unwrap_err().to_string();
+        let e = decode(&bytes[..bytes.len() / 2], p)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("dem.tif: ") && e.contains("truncated"), "{e}");
         let e = decode(&bytes[..5], p).unwrap_err().to_string();
-        assert!(e.contains("header") && e.contains("not a readable TIFF"), "{e}");
+        assert!(
+            e.contains("header") && e.contains("not a readable TIFF"),
+            "{e}"
+        );
         // a plain TIFF without georeference
         let mut plain = Cursor::new(Vec::new());
         TiffEncoder::new(&mut plain)
@@ -302,6 +312,9 @@ mod tests {
             .write_image::<colortype::Gray32Float>(2, 2, &[1.0, 2.0, 3.0, 4.0])
             .unwrap();
         let e = decode(plain.get_ref(), p).unwrap_err().to_string();
-        assert!(e.contains("tag ModelPixelScaleTag (33550)") && e.contains("missing"), "{e}");
+        assert!(
+            e.contains("tag ModelPixelScaleTag (33550)") && e.contains("missing"),
+            "{e}"
+        );
     }
 }

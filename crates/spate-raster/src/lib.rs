@@ -295,7 +295,8 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut f = std::fs::File::create(&tmp).map_err(RasterError::io("cannot create", &tmp))?;
     f.write_all(bytes)
         .map_err(RasterError::io("cannot write", &tmp))?;
-    f.sync_all().map_err(RasterError::io("cannot fsync", &tmp))?;
+    f.sync_all()
+        .map_err(RasterError::io("cannot fsync", &tmp))?;
     drop(f);
     std::fs::rename(&tmp, path).map_err(RasterError::io("cannot rename into", path))?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

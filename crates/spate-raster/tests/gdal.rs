@@ -17,7 +17,9 @@ fn gdal_available(test: &str) -> bool {
         .unwrap_or(false);
     if !ok {
         if std::env::var("SPATE_REQUIRE_GDAL").as_deref() == Ok("1") {
-            panic!("{test}: gdalinfo not found and SPATE_REQUIRE_GDAL=1 (apt-get install gdal-bin)");
+            panic!(
+                "{test}: gdalinfo not found and SPATE_REQUIRE_GDAL=1 (apt-get install gdal-bin)"
+            );
         }
         println!("SKIPPED: {test}: gdalinfo not found (apt-get install gdal-bin; set SPATE_REQUIRE_GDAL=1 to make this a failure)");
     }
@@ -94,7 +96,10 @@ fn check_info(path: &Path, r: &Raster) {
     assert_eq!(gt.len(), 6, "{path:?}: {gt:?}");
     assert!((gt[0] - r.x_min).abs() < 1e-6, "origin x {gt:?}");
     assert!((gt[3] - r.y_max()).abs() < 1e-6, "origin y {gt:?}");
-    assert!((gt[1] - r.dx).abs() < 1e-12 && (gt[5] + r.dy).abs() < 1e-12, "cell {gt:?}");
+    assert!(
+        (gt[1] - r.dx).abs() < 1e-12 && (gt[5] + r.dy).abs() < 1e-12,
+        "cell {gt:?}"
+    );
     assert_eq!((gt[2], gt[4]), (0.0, 0.0));
     assert_eq!(info.nodata, r.nodata, "{path:?}");
 }
@@ -114,14 +119,23 @@ fn gdal_reads_what_spate_writes() {
         let back = dir.path().join(format!("gdal-{name}.asc"));
         run(
             "gdal_translate",
-            &["-q", "-of", "AAIGrid", p.to_str().unwrap(), back.to_str().unwrap()],
+            &[
+                "-q",
+                "-of",
+                "AAIGrid",
+                p.to_str().unwrap(),
+                back.to_str().unwrap(),
+            ],
         );
         let g = Raster::read(&back).unwrap();
         assert_eq!((g.ncols, g.nrows), (r.ncols, r.nrows));
         assert_eq!(g.nodata, Some(-9999.0));
         for (k, (a, b)) in g.values.iter().zip(&r.values).enumerate() {
             // GDAL's AAIGrid writer prints up to 20 significant digits of the double
-            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{name} value {k}: GDAL {a}, Spate {b}");
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "{name} value {k}: GDAL {a}, Spate {b}"
+            );
         }
     }
 }
@@ -148,19 +162,39 @@ fn spate_reads_what_gdal_writes() {
         run("gdal_translate", &a);
         let g = Raster::read(&out).unwrap();
         assert_eq!((g.ncols, g.nrows), (r.ncols, r.nrows), "{name}");
-        assert!((g.x_min - r.x_min).abs() < 1e-6 && (g.y_min - r.y_min).abs() < 1e-6, "{name}: origin ({}, {})", g.x_min, g.y_min);
+        assert!(
+            (g.x_min - r.x_min).abs() < 1e-6 && (g.y_min - r.y_min).abs() < 1e-6,
+            "{name}: origin ({}, {})",
+            g.x_min,
+            g.y_min
+        );
         assert_eq!((g.dx, g.dy), (r.dx, r.dy), "{name}");
         assert_eq!(g.nodata, Some(-9999.0), "{name}");
         let tol = if name == "g32.tif" { 1e-6 } else { 1e-13 };
         for (k, (a, b)) in g.values.iter().zip(&r.values).enumerate() {
-            assert!((a - b).abs() <= tol * b.abs().max(1.0), "{name} value {k}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= tol * b.abs().max(1.0),
+                "{name} value {k}: {a} vs {b}"
+            );
         }
         assert_eq!(g.get(1, 1), None, "{name}: the nodata cell");
     }
     // and GDAL's own ESRI ASCII grid (xllcorner, cellsize, NODATA_value as GDAL writes them)
     let asc = dir.path().join("g.asc");
     let tif = dir.path().join("g64.tif");
-    run("gdal_translate", &["-q", "-of", "AAIGrid", tif.to_str().unwrap(), asc.to_str().unwrap()]);
+    run(
+        "gdal_translate",
+        &[
+            "-q",
+            "-of",
+            "AAIGrid",
+            tif.to_str().unwrap(),
+            asc.to_str().unwrap(),
+        ],
+    );
     let g = Raster::read(&asc).unwrap();
-    assert_eq!((g.ncols, g.nrows, g.nodata), (r.ncols, r.nrows, Some(-9999.0)));
+    assert_eq!(
+        (g.ncols, g.nrows, g.nodata),
+        (r.ncols, r.nrows, Some(-9999.0))
+    );
 }

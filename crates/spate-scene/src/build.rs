@@ -364,7 +364,7 @@ fn seeds<const D: usize>(scene: &Scene, base: &Path) -> Result<Vec<Seed<D>>, Sce
                         let (px, py) = (x - origin[0], y - origin[1]);
                         let (uu, vv) = (bilinear(u, s, t), bilinear(v, s, t));
                         out.push(Seed {
-                        region: region_index,
+                            region: region_index,
                             x: vector(&[
                                 origin[0] + cr * px - sr * py,
                                 origin[1] + sr * px + cr * py,
@@ -398,7 +398,7 @@ fn seeds<const D: usize>(scene: &Scene, base: &Path) -> Result<Vec<Seed<D>>, Sce
                         let th = 2.0 * std::f64::consts::PI * (q as f64 + 0.5 * (k % 2) as f64)
                             / count as f64;
                         out.push(Seed {
-                        region: region_index,
+                            region: region_index,
                             x: vector(&[center[0] + rk * th.cos(), center[1] + rk * th.sin()]),
                             surface: *surface,
                             v: vector(&[velocity[0], velocity[1]]),
@@ -449,8 +449,14 @@ fn seeds<const D: usize>(scene: &Scene, base: &Path) -> Result<Vec<Seed<D>>, Sce
             FluidRegion::SurfaceRaster { path, spacing } => {
                 let field = format!("fluid[{region_index}].path");
                 let r = crate::terrain::read_raster(base, path, &field)?;
-                let lo = [r.x_min.max(scene.domain.min[0]), r.y_min.max(scene.domain.min[1])];
-                let hi = [r.x_max().min(scene.domain.max[0]), r.y_max().min(scene.domain.max[1])];
+                let lo = [
+                    r.x_min.max(scene.domain.min[0]),
+                    r.y_min.max(scene.domain.min[1]),
+                ];
+                let hi = [
+                    r.x_max().min(scene.domain.max[0]),
+                    r.y_max().min(scene.domain.max[1]),
+                ];
                 if hi[0] > lo[0] && hi[1] > lo[1] {
                     let (nx, dx) = cells(hi[0] - lo[0], *spacing);
                     let (ny, dy) = cells(hi[1] - lo[1], *spacing);

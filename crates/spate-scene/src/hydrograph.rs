@@ -141,12 +141,18 @@ mod tests {
         let e = discharge(&p, 20.0, 2.0, 9.81, &DepthRule::Critical)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("q.csv:3") && e.contains("before the scene's end time 20"), "{e}");
+        assert!(
+            e.contains("q.csv:3") && e.contains("before the scene's end time 20"),
+            "{e}"
+        );
         std::fs::write(&p, "t,Q\n1,1\n10,5\n").unwrap();
         let e = discharge(&p, 5.0, 2.0, 9.81, &DepthRule::Critical)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("q.csv:2") && e.contains("after the start"), "{e}");
+        assert!(
+            e.contains("q.csv:2") && e.contains("after the start"),
+            "{e}"
+        );
         std::fs::write(&p, "t,level\n0,1.5\n10,0.9\n").unwrap();
         let e = stage(&p, 10.0, 1.0).unwrap_err().to_string();
         assert!(e.contains(":3") && e.contains("not above the bed"), "{e}");

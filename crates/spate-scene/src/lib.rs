@@ -12,18 +12,18 @@ mod error;
 mod format;
 mod hydrograph;
 mod polygon;
-mod terrain;
 mod seriesfile;
 mod table;
+mod terrain;
 mod validate;
 
 pub use build::{build_run, params, solver_for, Run, Simulation};
 pub use error::{Problem, SceneError};
 pub use format::*;
-pub use terrain::flood_map_grid;
-pub use validate::validate;
 /// The raster type of bed, Manning and surface rasters and of the flood maps.
 pub use spate_raster::{Format as RasterFormat, Raster};
+pub use terrain::flood_map_grid;
+pub use validate::validate;
 
 use sha2::{Digest, Sha256};
 use std::path::{Component, Path};

@@ -141,7 +141,10 @@ impl Polygon {
         let mut rings = Vec::new();
         for (k, ring) in coords.iter().enumerate() {
             let pts = ring.as_array().ok_or_else(|| {
-                bad(0, format!("ring {k} of the Polygon is not an array of [x, y] positions"))
+                bad(
+                    0,
+                    format!("ring {k} of the Polygon is not an array of [x, y] positions"),
+                )
             })?;
             let mut out = Vec::with_capacity(pts.len());
             for (i, p) in pts.iter().enumerate() {
@@ -150,7 +153,10 @@ impl Polygon {
                     .filter(|a| a.len() >= 2)
                     .and_then(|a| Some([a[0].as_f64()?, a[1].as_f64()?]))
                     .ok_or_else(|| {
-                        bad(0, format!("ring {k}, position {i} is `{p}`, expected [x, y] numbers"))
+                        bad(
+                            0,
+                            format!("ring {k}, position {i} is `{p}`, expected [x, y] numbers"),
+                        )
                     })?;
                 out.push(xy);
             }

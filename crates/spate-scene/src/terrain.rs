@@ -79,7 +79,11 @@ pub fn raster_bottom<const D: usize>(
                 Some(n) => Err(mismatch(
                     "bed.manning_raster",
                     p,
-                    format!("cell (column {}, row {}) holds n = {n}; Manning n must be ≥ 0", c + 1, r + 1),
+                    format!(
+                        "cell (column {}, row {}) holds n = {n}; Manning n must be ≥ 0",
+                        c + 1,
+                        r + 1
+                    ),
                 )),
                 None => {
                     let (x, y) = bed.centre(c, r);
@@ -130,8 +134,13 @@ pub fn raster_bottom<const D: usize>(
                 continue;
             }
             let m = count as f64;
-            let (x, y) = if count == 1 { (sx, sy) } else { (sx / m, sy / m) };
-            out.x.push(Vector::<D>::from_iterator([x, y].into_iter().take(D)));
+            let (x, y) = if count == 1 {
+                (sx, sy)
+            } else {
+                (sx / m, sy / m)
+            };
+            out.x
+                .push(Vector::<D>::from_iterator([x, y].into_iter().take(D)));
             out.elevation.push(if count == 1 { sb } else { sb / m });
             out.manning.push(if count == 1 { sn } else { sn / m });
             out.h.push(h);
@@ -152,10 +161,7 @@ pub fn raster_bottom<const D: usize>(
 /// without `output.flood_maps`. Without `dx` it is the bed raster's grid; with `dx` it
 /// starts at `origin` (default: the bed raster's south-west corner, else the domain's
 /// lower corner) and covers the domain box; a 1-D scene's grid is one row centred on y = 0.
-pub fn flood_map_grid(
-    scene: &crate::Scene,
-    base: &Path,
-) -> Result<Option<Raster>, SceneError> {
+pub fn flood_map_grid(scene: &crate::Scene, base: &Path) -> Result<Option<Raster>, SceneError> {
     let Some(fm) = &scene.output.flood_maps else {
         return Ok(None);
     };

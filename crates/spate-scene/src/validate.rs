@@ -447,8 +447,14 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                     );
                 }
                 if let DepthRule::Normal { manning, slope } = depth_rule {
-                    c.positive(format!("{f}.values.discharge.depth_rule.normal.manning"), *manning);
-                    c.positive(format!("{f}.values.discharge.depth_rule.normal.slope"), *slope);
+                    c.positive(
+                        format!("{f}.values.discharge.depth_rule.normal.manning"),
+                        *manning,
+                    );
+                    c.positive(
+                        format!("{f}.values.discharge.depth_rule.normal.slope"),
+                        *slope,
+                    );
                 }
             }
             BoundaryValues::Stage { path } => {
@@ -737,7 +743,11 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                         if let Some(why) = crate::polygon::ring_problem(ring) {
                             c.fail(format!("{f}.polygon"), ring, &format!("the polygon {why}"));
                         } else if ring.iter().any(|p| !inside(p)) {
-                            c.fail(format!("{f}.polygon"), ring, "must lie inside the domain box");
+                            c.fail(
+                                format!("{f}.polygon"),
+                                ring,
+                                "must lie inside the domain box",
+                            );
                         }
                     }
                     (None, Some(file)) => {

@@ -50,8 +50,12 @@ const FILL: &str = r#"{ "type": "level_fill", "level": 0.45, "spacing": 0.5,
 #[test]
 fn raster_bed_and_level_fill_build_the_expected_particles() {
     let tmp = tempfile::tempdir().unwrap();
-    dem().write(&tmp.path().join("dem.asc"), RasterFormat::Asc).unwrap();
-    dem().write(&tmp.path().join("dem.tif"), RasterFormat::GeoTiff).unwrap();
+    dem()
+        .write(&tmp.path().join("dem.asc"), RasterFormat::Asc)
+        .unwrap();
+    dem()
+        .write(&tmp.path().join("dem.tif"), RasterFormat::GeoTiff)
+        .unwrap();
     for name in ["dem.asc", "dem.tif"] {
         let bed = format!(r#"{{ "type": "raster", "path": "{name}", "manning": 0.02 }}"#);
         let run = build(tmp.path(), &scene_json(&bed, FILL, "")).unwrap();
@@ -59,7 +63,10 @@ fn raster_bed_and_level_fill_build_the_expected_particles() {
         assert_eq!(b.x.len(), 59, "{name}: one per cell with data");
         assert!(b.area.iter().all(|a| *a == 1.0) && b.h.iter().all(|h| (*h - 1.2).abs() < 1e-12));
         assert!(b.manning.iter().all(|n| *n == 0.02));
-        let k = b.x.iter().position(|x| x[0] == 100.5 && x[1] == 205.5).expect("NW cell");
+        let k =
+            b.x.iter()
+                .position(|x| x[0] == 100.5 && x[1] == 205.5)
+                .expect("NW cell");
         assert_eq!(b.elevation[k], 0.0);
         // water only inside the polygon (x < 106) where the bed is below 0.45 (about x < 104.5)
         let f = &run.state.fluid;
@@ -71,7 +78,9 @@ fn raster_bed_and_level_fill_build_the_expected_particles() {
 #[test]
 fn coarser_spacing_keeps_the_areas() {
     let tmp = tempfile::tempdir().unwrap();
-    dem().write(&tmp.path().join("dem.asc"), RasterFormat::Asc).unwrap();
+    dem()
+        .write(&tmp.path().join("dem.asc"), RasterFormat::Asc)
+        .unwrap();
     let bed = r#"{ "type": "raster", "path": "dem.asc", "spacing": 2.0 }"#;
     let run = build(tmp.path(), &scene_json(bed, FILL, "")).unwrap();
     let b = run.state.bottom.as_ref().unwrap();
@@ -80,7 +89,10 @@ fn coarser_spacing_keeps_the_areas() {
     assert_eq!(total, 59.0, "areas add up to the cells with data");
     assert!(b.h.iter().all(|h| (*h - 2.4).abs() < 1e-12));
     // the NE block lost its nodata cell: 3 cells, mean of cols 8, 9, 8 → b = (0.8+0.9+0.8)/3
-    let ne = b.x.iter().position(|x| x[0] > 108.0 && x[1] > 204.0).unwrap();
+    let ne =
+        b.x.iter()
+            .position(|x| x[0] > 108.0 && x[1] > 204.0)
+            .unwrap();
     assert_eq!(b.area[ne], 3.0);
     assert!((b.elevation[ne] - 2.5 / 3.0).abs() < 1e-12);
 }
@@ -88,10 +100,15 @@ fn coarser_spacing_keeps_the_areas() {
 #[test]
 fn manning_raster_and_polygon_file() {
     let tmp = tempfile::tempdir().unwrap();
-    dem().write(&tmp.path().join("dem.asc"), RasterFormat::Asc).unwrap();
+    dem()
+        .write(&tmp.path().join("dem.asc"), RasterFormat::Asc)
+        .unwrap();
     let mut n = dem();
-    n.values.iter_mut().for_each(|v| *v = if *v < 0.0 { -9999.0 } else { 0.03 });
-    n.write(&tmp.path().join("n.tif"), RasterFormat::GeoTiff).unwrap();
+    n.values
+        .iter_mut()
+        .for_each(|v| *v = if *v < 0.0 { -9999.0 } else { 0.03 });
+    n.write(&tmp.path().join("n.tif"), RasterFormat::GeoTiff)
+        .unwrap();
     std::fs::write(
         tmp.path().join("pond.geojson"),
         r#"{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {},
@@ -99,12 +116,23 @@ fn manning_raster_and_polygon_file() {
     )
     .unwrap();
     let bed = r#"{ "type": "raster", "path": "dem.asc", "manning_raster": "n.tif" }"#;
-    let fluid = r#"{ "type": "level_fill", "level": 1.0, "spacing": 0.5, "polygon_file": "pond.geojson" }"#;
+    let fluid =
+        r#"{ "type": "level_fill", "level": 1.0, "spacing": 0.5, "polygon_file": "pond.geojson" }"#;
     let run = build(tmp.path(), &scene_json(bed, fluid, "")).unwrap();
-    assert!(run.state.bottom.as_ref().unwrap().manning.iter().all(|n| *n == 0.03));
+    assert!(run
+        .state
+        .bottom
+        .as_ref()
+        .unwrap()
+        .manning
+        .iter()
+        .all(|n| *n == 0.03));
     assert_eq!(run.state.fluid.len(), 6 * 12, "the 3 × 6 m pond at 0.5 m");
     let s = Scene::from_path(&tmp.path().join("s.json")).unwrap();
-    assert_eq!(s.referenced_files(), vec!["dem.asc", "n.tif", "pond.geojson"]);
+    assert_eq!(
+        s.referenced_files(),
+        vec!["dem.asc", "n.tif", "pond.geojson"]
+    );
 }
 
 #[test]
@@ -114,33 +142,77 @@ fn bad_rasters_polygons_and_hydrographs_are_clear_errors() {
     let text = spate_raster::asc::to_text(&dem());
     // truncated
     std::fs::write(d.join("cut.asc"), &text[..text.len() - 40]).unwrap();
-    let e = build(d, &scene_json(r#"{ "type": "raster", "path": "cut.asc" }"#, FILL, "")).err().unwrap();
-    assert!(e.contains("bed.path") && e.contains("cut.asc") && e.contains("truncated"), "{e}");
+    let e = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "cut.asc" }"#, FILL, ""),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("bed.path") && e.contains("cut.asc") && e.contains("truncated"),
+        "{e}"
+    );
     // size not matching the header
     std::fs::write(d.join("big.asc"), text.replace("nrows 6", "nrows 7")).unwrap();
-    let e = build(d, &scene_json(r#"{ "type": "raster", "path": "big.asc" }"#, FILL, "")).err().unwrap();
+    let e = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "big.asc" }"#, FILL, ""),
+    )
+    .err()
+    .unwrap();
     assert!(e.contains("big.asc") && e.contains("needs 70"), "{e}");
     // open polygon
     dem().write(&d.join("dem.asc"), RasterFormat::Asc).unwrap();
     let open = r#"{ "type": "level_fill", "level": 0.45, "spacing": 0.5,
         "polygon": [[100.0, 200.0], [106.0, 200.0], [106.0, 206.0], [100.0, 206.0]] }"#;
-    let e = build(d, &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, open, "")).err().unwrap();
-    assert!(e.contains("fluid[0].polygon") && e.contains("does not close"), "{e}");
+    let e = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, open, ""),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("fluid[0].polygon") && e.contains("does not close"),
+        "{e}"
+    );
     // water over nodata
     let over = r#"{ "type": "level_fill", "level": 2.0, "spacing": 0.5,
         "polygon": [[106.0, 200.0], [110.0, 200.0], [110.0, 206.0], [106.0, 206.0], [106.0, 200.0]] }"#;
-    let e = build(d, &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, over, "")).err().unwrap();
-    assert!(e.contains("fluid[0]") && e.contains("nodata cell") && e.contains("column 10, row 1"), "{e}");
+    let e = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, over, ""),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("fluid[0]") && e.contains("nodata cell") && e.contains("column 10, row 1"),
+        "{e}"
+    );
     // a hydrograph that stops before the end time
     std::fs::write(d.join("q.csv"), "t,Q\n0,0.5\n0.8,1.0\n").unwrap();
     let ob = r#", "open_boundaries": [{ "type": "segment", "start": [101.2, 201.0], "end": [101.2, 205.0],
         "normal": [1.0, 0.0], "flow": "inflow", "spacing": 0.5, "values": { "discharge": { "path": "q.csv" } } }]"#;
-    let e = build(d, &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, FILL, ob)).err().unwrap();
-    assert!(e.contains("q.csv:3") && e.contains("cover the whole run"), "{e}");
+    let e = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, FILL, ob),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("q.csv:3") && e.contains("cover the whole run"),
+        "{e}"
+    );
     std::fs::write(d.join("q.csv"), "t,Q\n0,0.5\n2,1.0\n").unwrap();
-    let run = build(d, &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, FILL, ob)).unwrap();
+    let run = build(
+        d,
+        &scene_json(r#"{ "type": "raster", "path": "dem.asc" }"#, FILL, ob),
+    )
+    .unwrap();
     let b = &run.state.open.as_ref().unwrap().boundaries[0];
     // critical depth of q = Q/W = 0.5/4 m²/s at t = 0
     let dc = (0.125f64 * 0.125 / 9.81).cbrt();
-    assert!((b.series[0][1] - dc).abs() < 1e-15 && (b.series[0][1] * b.series[0][2] - 0.125).abs() < 1e-15);
+    assert!(
+        (b.series[0][1] - dc).abs() < 1e-15
+            && (b.series[0][1] * b.series[0][2] - 0.125).abs() < 1e-15
+    );
 }

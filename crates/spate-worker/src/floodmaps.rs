@@ -32,6 +32,7 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spate_output::plot::{plot_grid_map, MapOptions};
 use spate_output::{Grid2, OutputError, DRY_VALUE};
@@ -39,7 +40,6 @@ use spate_raster::{Format, Raster};
 use spate_sph::kernel::w;
 use spate_sph::neighbours::CellGrid;
 use spate_sph::{State, Vector};
-use rayon::prelude::*;
 
 /// Nodata value of the flood maps.
 pub const NODATA: f64 = -9999.0;
@@ -186,7 +186,11 @@ impl FloodMaps {
                 "max depth x speed (m2/s)",
                 map(&self.max_depth_speed),
             ),
-            ("max_surface", "max surface b + d (m)", map(&self.max_surface)),
+            (
+                "max_surface",
+                "max surface b + d (m)",
+                map(&self.max_surface),
+            ),
             ("arrival_time", "arrival time (s)", map(&self.arrival_time)),
             ("duration_wet", "duration wet (s)", map(&self.duration_wet)),
             (
@@ -199,7 +203,11 @@ impl FloodMaps {
 }
 
 /// SPH samples of depth and speed at `points` (see the module docs).
-pub fn sample<const D: usize>(state: &State<D>, rho_w: f64, points: &[Vector<D>]) -> Vec<CellSample> {
+pub fn sample<const D: usize>(
+    state: &State<D>,
+    rho_w: f64,
+    points: &[Vector<D>],
+) -> Vec<CellSample> {
     let f = &state.fluid;
     if f.is_empty() {
         return vec![
@@ -307,7 +315,11 @@ impl<const D: usize> FloodMapper<D> {
     /// Writes every map (GeoTIFF, ASCII grid, PNG) as it stands.
     pub fn write(&self) -> Result<(), OutputError> {
         let raster_err = |e: spate_raster::RasterError| match e {
-            spate_raster::RasterError::Io { action, path, source } => OutputError::Io {
+            spate_raster::RasterError::Io {
+                action,
+                path,
+                source,
+            } => OutputError::Io {
                 action,
                 path,
                 source,
@@ -378,12 +390,19 @@ mod tests {
         assert_eq!(m.duration_wet, vec![1.0, 2.0]);
         assert_eq!(m.max_depth, vec![0.3, 0.6]);
         assert_eq!(m.time_of_max_depth, vec![1.5, 1.5]);
-        assert_eq!(m.max_speed, vec![4.0, 3.0], "speeds of dry samples do not count");
+        assert_eq!(
+            m.max_speed,
+            vec![4.0, 3.0],
+            "speeds of dry samples do not count"
+        );
         assert_eq!(m.max_depth_speed, vec![0.4, 0.6]);
         assert_eq!(m.max_surface, vec![1.3, 2.6]);
         let r = m.rasters();
         assert_eq!(r[0].2.values, vec![0.3, 0.6]);
         let never = FloodMaps::new(&grid, 0.01);
-        assert!(never.rasters().iter().all(|(_, _, r)| r.values == vec![NODATA; 2]));
+        assert!(never
+            .rasters()
+            .iter()
+            .all(|(_, _, r)| r.values == vec![NODATA; 2]));
     }
 }

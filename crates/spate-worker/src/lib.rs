@@ -27,8 +27,8 @@
 
 mod driver;
 pub mod events;
-pub mod floodmaps;
 mod exit;
+pub mod floodmaps;
 pub mod frames;
 pub mod outputs;
 mod spec;

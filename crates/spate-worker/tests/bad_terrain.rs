@@ -38,8 +38,18 @@ fn expect_bad(dir: &Path, json: &str, needles: &[&str]) {
     for n in needles {
         assert!(o.reason.contains(n), "`{n}` not in: {}", o.reason);
     }
-    assert!(!run_dir.join("output").exists(), "no output for a bad scene");
-    assert!(!run_dir.join("checkpoints").exists() || std::fs::read_dir(run_dir.join("checkpoints")).unwrap().next().is_none(), "no checkpoint");
+    assert!(
+        !run_dir.join("output").exists(),
+        "no output for a bad scene"
+    );
+    assert!(
+        !run_dir.join("checkpoints").exists()
+            || std::fs::read_dir(run_dir.join("checkpoints"))
+                .unwrap()
+                .next()
+                .is_none(),
+        "no checkpoint"
+    );
     let _ = std::fs::remove_dir_all(&run_dir);
 }
 
@@ -48,14 +58,26 @@ fn bad_terrain_inputs_exit_65_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     std::fs::write(d.join("cut.asc"), &DEM[..DEM.len() - 8]).unwrap();
-    expect_bad(d, &scene("cut.asc", CLOSED, ""), &["bed.path", "cut.asc", "truncated"]);
+    expect_bad(
+        d,
+        &scene("cut.asc", CLOSED, ""),
+        &["bed.path", "cut.asc", "truncated"],
+    );
     std::fs::write(d.join("size.asc"), DEM.replace("ncols 4", "ncols 5")).unwrap();
     expect_bad(d, &scene("size.asc", CLOSED, ""), &["size.asc", "needs 15"]);
     std::fs::write(d.join("dem.asc"), DEM).unwrap();
     let open_ring = "[[0.0, 0.0], [2.0, 0.0], [2.0, 3.0], [0.0, 3.0]]";
-    expect_bad(d, &scene("dem.asc", open_ring, ""), &["fluid[0].polygon", "does not close"]);
+    expect_bad(
+        d,
+        &scene("dem.asc", open_ring, ""),
+        &["fluid[0].polygon", "does not close"],
+    );
     std::fs::write(d.join("q.csv"), "t,Q\n0,0.1\n0.5,0.2\n").unwrap();
     let ob = r#", "open_boundaries": [{ "type": "segment", "start": [1.0, 0.5], "end": [1.0, 2.5],
         "normal": [1.0, 0.0], "flow": "inflow", "spacing": 0.25, "values": { "discharge": { "path": "q.csv" } } }]"#;
-    expect_bad(d, &scene("dem.asc", CLOSED, ob), &["q.csv:3", "cover the whole run"]);
+    expect_bad(
+        d,
+        &scene("dem.asc", CLOSED, ob),
+        &["q.csv:3", "cover the whole run"],
+    );
 }

@@ -116,7 +116,11 @@ fn maximum_depth_and_arrival_match_ritter() {
         worst_a
     );
     assert!(n_d > 50 && n_a > 20);
-    assert!(sum_d / (n_d as f64) < 0.02, "mean max-depth error {}", sum_d / n_d as f64);
+    assert!(
+        sum_d / (n_d as f64) < 0.02,
+        "mean max-depth error {}",
+        sum_d / n_d as f64
+    );
     assert!(worst_d < 0.08, "worst max-depth error {worst_d}");
     assert!(worst_a < 0.15, "worst arrival error {worst_a}");
     // never-wet cells (beyond the front at 40 s) carry nodata
@@ -142,6 +146,9 @@ fn a_stopped_and_resumed_run_writes_the_same_maps() {
         want.keys().collect::<Vec<_>>()
     );
     for (k, v) in want {
-        assert!(got.get(k) == Some(v), "{k} differs from the uninterrupted run");
+        assert!(
+            got.get(k) == Some(v),
+            "{k} differs from the uninterrupted run"
+        );
     }
 }

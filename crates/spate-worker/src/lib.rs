@@ -28,6 +28,7 @@
 mod driver;
 pub mod events;
 mod exit;
+pub mod floodmaps;
 pub mod frames;
 pub mod outputs;
 mod spec;

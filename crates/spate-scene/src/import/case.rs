@@ -387,6 +387,8 @@ fn output(surfer_grid: Option<GridCells>) -> Output {
         gauges: Vec::new(),
         gauge_interval: None,
         plots: false,
+        // the case files have no flood maps (SWE-SPHysics writes frames only)
+        flood_maps: None,
     }
 }
 

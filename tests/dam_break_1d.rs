@@ -139,7 +139,10 @@ fn ritter_whole_channel_error_at_every_output() {
 fn whole_channel_errors_shrink_with_spacing() {
     let (sc, sf) = (stoker_errors(1.0), stoker_errors(0.5));
     let (rc, rf) = (ritter_errors(1.0).0, ritter_errors(0.5).0);
-    eprintln!("rel L1 at 40 s, seed / half spacing: Stoker {:.4e} / {:.4e}, Ritter {:.4e} / {:.4e}", sc[3], sf[3], rc[3], rf[3]);
+    eprintln!(
+        "rel L1 at 40 s, seed / half spacing: Stoker {:.4e} / {:.4e}, Ritter {:.4e} / {:.4e}",
+        sc[3], sf[3], rc[3], rf[3]
+    );
     assert!(sf[3] < 0.8 * sc[3], "Stoker: {:.4e} → {:.4e}", sc[3], sf[3]);
     assert!(rf[3] < 0.8 * rc[3], "Ritter: {:.4e} → {:.4e}", rc[3], rf[3]);
 }

@@ -214,9 +214,20 @@ fn lake(bed: Bed, dim: usize, balance: &str, steps: usize) -> Rest {
 }
 
 fn assert_at_rest(bed: Bed, dim: usize, r: &Rest) {
-    assert!(r.speed <= 1e-4, "{bed:?} {dim}-D: speed {:.3e} m/s", r.speed);
-    assert!(r.surface <= 1e-3, "{bed:?} {dim}-D: surface off by {:.3e} m", r.surface);
-    assert_eq!(r.particles.0, r.particles.1, "{bed:?} {dim}-D: particles lost");
+    assert!(
+        r.speed <= 1e-4,
+        "{bed:?} {dim}-D: speed {:.3e} m/s",
+        r.speed
+    );
+    assert!(
+        r.surface <= 1e-3,
+        "{bed:?} {dim}-D: surface off by {:.3e} m",
+        r.surface
+    );
+    assert_eq!(
+        r.particles.0, r.particles.1,
+        "{bed:?} {dim}-D: particles lost"
+    );
 }
 
 #[test]

@@ -5,8 +5,8 @@ use crate::format::*;
 use spate_sph::kernel::w;
 use spate_sph::open::{Buffer, Flow, OpenBoundaries, OpenBoundary};
 use spate_sph::{
-    bed_elevation_at, BedBalance, BottomParticles, Fluid, MassLedger, Params, Solver, Stabilisation, State,
-    Vector, WallShape, Walls,
+    bed_elevation_at, BedBalance, BottomParticles, Fluid, MassLedger, Params, Solver,
+    Stabilisation, State, Vector, WallShape, Walls,
 };
 use std::path::Path;
 

@@ -15,11 +15,7 @@
 //! a'_i    = −g ∇η_i + Π_i
 //! ```
 //!
-//! with each difference limited by the water present, `η_j − η_i ∈ [−d_i, d_j]` (in the
-//! spirit of the hydrostatic reconstruction of finite volumes: a near-dry particle on a
-//! slope is not pulled down by the full bed drop to its neighbour, nor does a thin film
-//! push deep water; wherever water stands the limit is inactive, and at rest every
-//! difference is 0 anyway), and where `Π_i` is the stabilisation (Lax–Friedrichs or artificial viscosity) and the last
+//! where `Π_i` is the stabilisation (Lax–Friedrichs or artificial viscosity) and the last
 //! term is what remains of the bed-following source of §5.3 once its `g∇b` has moved into
 //! `−g∇η` (substitute `a = a' + g∇b` into `[(g + vᵀHv + a·∇b)/(1 + |∇b|²)]∇b`). For a flat
 //! surface at rest every difference `η_j − η_i` is zero and `v = 0`, so the acceleration is
@@ -202,7 +198,13 @@ mod tests {
         let slope = Vector2::new(0.02, -0.01);
         let mut s = SurfaceGradient::<2>::new();
         let k = Scaled::new::<2>(1.0);
-        for x in [(0.5, 0.1), (-0.6, 0.3), (0.2, -0.8), (-0.3, -0.4), (0.9, 0.9)] {
+        for x in [
+            (0.5, 0.1),
+            (-0.6, 0.3),
+            (0.2, -0.8),
+            (-0.3, -0.4),
+            (0.9, 0.9),
+        ] {
             let xj = Vector2::new(x.0, x.1);
             let rv = -xj; // x_i = 0
             let r = rv.norm();

@@ -536,9 +536,18 @@ fn summation_rows<const D: usize>(
             }
             if let Some((wl, grid)) = walls {
                 // ghost mass is proportional to the particle's own: per unit mass here
-                wl.for_each_ghost(grid, &f.x[i], &f.v[i], h, h, 1.0, p.h_coefficient, |r, _, mg| {
-                    own += mg * w::<D>(r.norm(), h);
-                });
+                wl.for_each_ghost(
+                    grid,
+                    &f.x[i],
+                    &f.v[i],
+                    h,
+                    h,
+                    1.0,
+                    p.h_coefficient,
+                    |r, _, mg| {
+                        own += mg * w::<D>(r.norm(), h);
+                    },
+                );
             }
             let mut fixed = 0.0;
             if let Some((ob, og)) = open {
@@ -953,15 +962,11 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     let pi = stab.pi(rv.dot(&jump), r2, c_bar, h_bar, rho_bar);
                     if balanced {
                         // the pressure is −g∇η below; the pair keeps its stabilisation
-                        // the surface difference a pair can drive is limited by the water
-                        // present: a near-dry particle on a slope neither slides down its
-                        // full bed drop nor pushes deep water (0 at rest stays 0)
-                        let d_eta = (aj.eta - ai.eta).clamp(-ai.d, aj.d);
-                        surf.add(&rv, &gi, aj.vol, d_eta);
+                        surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
                         acc -= (gi + gj) * (0.5 * mj * pi);
                     } else {
-                        acc -= mj
-                            * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
+                        acc -=
+                            mj * ((gi * bi + gj * bj) * (g / (2.0 * rw)) + (gi + gj) * (0.5 * pi));
                     }
                 }
                 ar += aj.vol * (vi - vj).dot(&gi);

@@ -8,6 +8,11 @@
 //! folder), small: 2 601 particles in 2-D, 51 in 1-D. The 10⁴-step runs are tier 2; tier 1
 //! runs 500 steps in 1-D and 150 in 2-D with the same bounds, which the reference bed terms
 //! (`numerics.bed_balance: "reference"`) fail by orders of magnitude (checked below).
+//!
+//! Known problem (measured 2026-12-18): over the 2-D step the t = 0 mass balance stops at a
+//! residual of 1.3e-11 after its 3 000 iterations, and that error grows by a factor e every
+//! ~34 steps (9.5e-10 m/s at 150 steps, 2.6e-5 m/s at 500): the tier-2 run of 10⁴ steps is
+//! expected to fail on the step until that growth is understood.
 
 mod support;
 use serde_json::json;

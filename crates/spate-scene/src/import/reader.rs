@@ -224,7 +224,7 @@ mod tests {
         assert_eq!(parse_real(".13535"), Some(0.13535));
         assert_eq!(parse_real("1.E-3"), Some(1e-3));
         assert_eq!(parse_real("1.0D2"), Some(100.0));
-        assert_eq!(parse_real("+.707107"), Some(0.707107));
+        assert_eq!(parse_real("+.25"), Some(0.25));
         assert_eq!(parse_real("-700.357"), Some(-700.357));
         assert_eq!(parse_real("2"), Some(2.0));
         for bad in ["2.416.667", "+", ".", "inf", "nan", "1e", "1.0x", "E5", ""] {

@@ -111,6 +111,7 @@ fn counted_rows(
 }
 
 /// A checked 2-D bed profile.
+#[derive(Debug)]
 pub struct BedProfile {
     /// Spate's bed file text.
     pub text: String,
@@ -154,6 +155,7 @@ pub fn bed_profile(file: &Path, text: &str, source_name: &str) -> Result<BedProf
 }
 
 /// A checked open-boundary series.
+#[derive(Debug)]
 pub struct Series {
     /// Spate's series file text.
     pub text: String,

@@ -155,6 +155,7 @@ pub fn bed_profile(file: &Path, text: &str, source_name: &str) -> Result<BedProf
 }
 
 /// A checked open-boundary series.
+#[derive(Debug)]
 pub struct Series {
     /// Spate's series file text.
     pub text: String,

@@ -564,7 +564,7 @@ fn inspect_prints_a_summary() {
     let store = store_with(dir.path(), &[77]);
     let text = inspect(&store.path_for(77)).expect("inspect").to_string();
     for needle in [
-        "format version  1",
+        "format version  2",
         "model           2d/av",
         "step            77",
         "bincode 2.0.1",

@@ -11,7 +11,16 @@ use support::*;
 fn sorted_bed(run: &spate_scene::Run<2>) -> Vec<[f64; 6]> {
     let b = run.state.bottom.as_ref().expect("bottom particles");
     let mut v: Vec<[f64; 6]> = (0..b.x.len())
-        .map(|k| [b.x[k][0], b.x[k][1], b.elevation[k], b.manning[k], b.h[k], b.area[k]])
+        .map(|k| {
+            [
+                b.x[k][0],
+                b.x[k][1],
+                b.elevation[k],
+                b.manning[k],
+                b.h[k],
+                b.area[k],
+            ]
+        })
         .collect();
     v.sort_by(|a, c| (a[0], a[1]).partial_cmp(&(c[0], c[1])).unwrap());
     v
@@ -30,9 +39,15 @@ fn okushiri_from_the_raster_is_the_okushiri_of_the_bed_file() {
         dx = dx.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs());
         assert_eq!(p[2], q[2], "elevation at ({}, {})", p[0], p[1]);
         assert_eq!(p[3], q[3]);
-        assert!((p[4] - q[4]).abs() < 1e-15 && (p[5] - q[5]).abs() < 1e-18, "{p:?} {q:?}");
+        assert!(
+            (p[4] - q[4]).abs() < 1e-15 && (p[5] - q[5]).abs() < 1e-18,
+            "{p:?} {q:?}"
+        );
     }
-    eprintln!("bottom particles: {} each, positions differ by at most {dx:.1e} m", a.len());
+    eprintln!(
+        "bottom particles: {} each, positions differ by at most {dx:.1e} m",
+        a.len()
+    );
     assert!(dx < 1e-14);
     assert_eq!(file.state.fluid.len(), raster.state.fluid.len());
     // the ESRI ASCII grid holds the same bed
@@ -55,6 +70,9 @@ fn okushiri_from_the_raster_is_the_okushiri_of_the_bed_file() {
         assert_eq!(f.state.fluid.id[i], r.state.fluid.id[i]);
         worst = worst.max((depth(&f, i) - depth(&r, i)).abs());
     }
-    eprintln!("after 5 steps (t = {} s): largest depth difference {worst:.2e} m", f.state.time);
+    eprintln!(
+        "after 5 steps (t = {} s): largest depth difference {worst:.2e} m",
+        f.state.time
+    );
     assert!(worst < 1e-9, "{worst}");
 }

@@ -131,7 +131,9 @@ impl Format {
 }
 
 impl Raster {
-    /// A raster of `ncols × nrows` cells, all `fill`.
+    /// A raster of `ncols × nrows` cells, all `fill` (the georeference spelled out, as the
+    /// formats' headers do).
+    #[allow(clippy::too_many_arguments)]
     pub fn filled(
         x_min: f64,
         y_min: f64,

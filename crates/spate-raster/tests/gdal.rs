@@ -26,8 +26,11 @@ fn gdal_available(test: &str) -> bool {
     ok
 }
 
+/// Runs a GDAL tool. GDAL reads an ESRI ASCII grid with decimals as Float32 unless told
+/// otherwise; `AAIGRID_DATATYPE=Float64` keeps the full doubles.
 fn run(cmd: &str, args: &[&str]) -> String {
     let out = Command::new(cmd)
+        .args(["--config", "AAIGRID_DATATYPE", "Float64"])
         .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot run {cmd}: {e}"));

@@ -28,9 +28,6 @@ pub fn ring_problem(ring: &[[f64; 2]]) -> Option<String> {
             "does not close: the last vertex {last:?} must repeat the first {first:?}"
         ));
     }
-    if signed_area(ring).abs() <= 0.0 {
-        return Some("has zero area".into());
-    }
     // no two non-adjacent edges may cross (O(n²), polygons here are small)
     let n = ring.len() - 1;
     for i in 0..n {
@@ -51,6 +48,9 @@ pub fn ring_problem(ring: &[[f64; 2]]) -> Option<String> {
                 ));
             }
         }
+    }
+    if signed_area(ring).abs() <= 0.0 {
+        return Some("has zero area".into());
     }
     None
 }

@@ -127,7 +127,8 @@ fn manning_raster_and_polygon_file() {
         .manning
         .iter()
         .all(|n| *n == 0.03));
-    assert_eq!(run.state.fluid.len(), 6 * 12, "the 3 × 6 m pond at 0.5 m");
+    // the generator's lattice: int(L/Δ) + 1 cells per side, Δ ← L/n: 7 × 13 over 3 × 6 m
+    assert_eq!(run.state.fluid.len(), 7 * 13, "the 3 × 6 m pond at 0.5 m");
     let s = Scene::from_path(&tmp.path().join("s.json")).unwrap();
     assert_eq!(
         s.referenced_files(),

@@ -141,7 +141,8 @@ impl FloodMaps {
     /// initial state). `bed` is the bed elevation at each cell centre.
     pub fn accumulate(&mut self, t: f64, dt: f64, samples: &[CellSample], bed: &[f64]) {
         for (k, s) in samples.iter().enumerate() {
-            if !(s.depth > self.threshold) {
+            let wet = s.depth > self.threshold; // false for NaN too
+            if !wet {
                 continue;
             }
             if self.arrival_time[k].is_nan() {

@@ -3,7 +3,7 @@
 //! file (`jobs/okushiri-2d.json`): the same bottom particles (positions to 1e-15 m, the
 //! same elevations, n, h_b and areas), the same water, and after a few steps the same
 //! depths to rounding (the particles come in another order, so sums round differently).
-//! The ESRI ASCII grid beside the GeoTIFF gives the same bed bit for bit.
+//! The ESRI ASCII grid beside the GeoTIFF gives the same elevations bit for bit.
 
 mod support;
 use support::*;
@@ -56,7 +56,17 @@ fn okushiri_from_the_raster_is_the_okushiri_of_the_bed_file() {
         *path = "data/okushiri-bed.asc".into();
     }
     let from_asc = build2(&asc);
-    assert_eq!(sorted_bed(&from_asc), b, "asc and tif beds");
+    let c = sorted_bed(&from_asc);
+    assert_eq!(c.len(), b.len());
+    for (p, q) in c.iter().zip(&b) {
+        // the same values; positions to rounding (the .asc gives the centre of the SW cell,
+        // the .tif the NW corner)
+        assert!(
+            (p[0] - q[0]).abs() < 1e-14 && (p[1] - q[1]).abs() < 1e-14,
+            "{p:?} {q:?}"
+        );
+        assert_eq!(&p[2..], &q[2..], "asc and tif bed at ({}, {})", p[0], p[1]);
+    }
     // a few steps of each: the same depths to rounding
     let (mut f, mut r) = (file, raster);
     for _ in 0..5 {

@@ -194,8 +194,8 @@ fn radial_dry_dam_break_coarse_splitting_keeps_the_front() {
 }
 
 #[test]
-#[ignore = "tier 2: the ANUGA radial dam break at 1 m spacing with and without splitting and with split+merge"]
-fn radial_dry_dam_break_fronts_table() {
+#[ignore = "not in CI yet: the ANUGA radial dam break at 1 m spacing with and without splitting and with split+merge; never run to the end, its 5 % front bound is expected to fail (the coarse run is 45 % behind at 2 s)"]
+fn by_hand_radial_dry_dam_break_fronts_table() {
     let [wide, split, merge] = radial_study(1.0);
     for r in [&wide, &split, &merge] {
         assert!(r.1 < 1e-12, "mass defect {:e}", r.1);
@@ -311,8 +311,8 @@ fn split_merge_run_is_thread_count_independent() {
 /// time, exact mass, no particle across a wall, the deepest particle (spikes), NR failures,
 /// and the pairing monitor.
 #[test]
-#[ignore = "tier 2: the Parma dam break with splitting to 5.01 s"]
-fn tier2_parma_with_splitting() {
+#[ignore = "not in CI yet: the Parma dam break with splitting to 5.01 s did not finish in 53 min (14 CPU-min, one thread); run by hand"]
+fn by_hand_parma_with_splitting() {
     let s = scene("parma-dam-break-2d-split");
     let mut run = build2(&s);
     let n0 = run.state.fluid.len();

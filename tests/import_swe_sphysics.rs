@@ -116,7 +116,7 @@ fn step_both<const D: usize>(a: &mut Run<D>, b: &mut Run<D>, steps: usize) {
 
 #[test]
 fn every_guide_case_converts() {
-    for (file, dim, split_warning, fluid_regions, walls) in [
+    for (file, dim, splits, fluid_regions, walls) in [
         (
             "Case1_wet_dam_break_1d.txt",
             CaseDimension::One,
@@ -142,17 +142,13 @@ fn every_guide_case_converts() {
         assert_eq!(imp.dimension, dim, "{file}");
         assert_eq!(imp.scene.fluid.len(), fluid_regions, "{file}");
         assert_eq!(imp.scene.walls.len(), walls, "{file}");
-        let warned = imp
-            .warnings
-            .iter()
-            .any(|w| w.contains("splitting is NOT applied"));
-        assert_eq!(warned, split_warning, "{file}: {:?}", imp.warnings);
-        if split_warning {
-            assert!(
-                imp.scene.description.contains("Particle splitting"),
-                "{file}"
-            );
-        }
+        // the case's splitting inputs become the scene's refinement section
+        assert_eq!(imp.scene.refinement.is_some(), splits, "{file}");
+        assert!(
+            !imp.warnings.iter().any(|w| w.contains("splitting is NOT applied")),
+            "{file}: {:?}",
+            imp.warnings
+        );
         // the written scene reads back as the same scene
         let dir = write_out(file, &imp);
         let back = Scene::from_path(&dir.join("imported.json")).unwrap();
@@ -204,7 +200,15 @@ fn one_d_cases_match_the_hand_written_scenes_to_the_bit_and_run_the_same() {
 
 #[test]
 fn parma_matches_except_the_order_of_two_walls() {
-    let imp = import("Case3_parma.txt");
+    let mut imp = import("Case3_parma.txt");
+    // the case's splitting inputs become the refinement section of the hand-written split
+    // scene (its particle budget is the scene's own choice, not a case input)
+    let split = support::scene("parma-dam-break-2d-split");
+    let mut want = split.refinement.clone().expect("the split scene refines");
+    let got = imp.scene.refinement.take().expect("the case splits");
+    want.max_particles = got.max_particles;
+    assert_eq!(got, want);
+    // the rest is the scene without splitting
     let hand = support::scene("parma-dam-break-2d");
     assert_eq!(
         imp.scene.bed, hand.bed,
@@ -375,7 +379,9 @@ fn okushiri_as_printed_differs_only_by_its_width() {
 
 #[test]
 fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
-    let imp = import("Case4_cadam.txt");
+    let mut imp = import("Case4_cadam.txt");
+    // splitting is compared with the Parma case; here the scene without it
+    assert!(imp.scene.refinement.take().is_some(), "the case splits");
     let hand = support::scene("cadam-bend-2d");
     assert_eq!(imp.scene.numerics, hand.numerics);
     assert_eq!(imp.scene.time, hand.time);
@@ -569,7 +575,8 @@ fn okushiri_runs_the_same_as_the_hand_written_scene() {
 #[test]
 #[ignore = "tier 2: 20 steps of the imported and the hand-written CADAM scene (2450 particles, 13k bottom particles with h_b = 0.24 m)"]
 fn cadam_runs_within_rounding_of_the_hand_written_scene() {
-    let imp = import("Case4_cadam.txt");
+    let mut imp = import("Case4_cadam.txt");
+    imp.scene.refinement = None; // the hand-written scene without splitting
     let mut a = d2(build_imported("cadam-run", &imp));
     let mut b = support::build2(&support::scene("cadam-bend-2d"));
     step_both(&mut a, &mut b, 20);

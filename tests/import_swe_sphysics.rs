@@ -145,7 +145,9 @@ fn every_guide_case_converts() {
         // the case's splitting inputs become the scene's refinement section
         assert_eq!(imp.scene.refinement.is_some(), splits, "{file}");
         assert!(
-            !imp.warnings.iter().any(|w| w.contains("splitting is NOT applied")),
+            !imp.warnings
+                .iter()
+                .any(|w| w.contains("splitting is NOT applied")),
             "{file}: {:?}",
             imp.warnings
         );

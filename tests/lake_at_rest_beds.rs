@@ -281,7 +281,11 @@ fn tier2_lake_at_rest_five_beds_10k_steps() {
 #[test]
 #[ignore = "known failure, run by hand: 10^4 steps over the 2-D step"]
 fn by_hand_lake_at_rest_2d_step_10k_steps() {
-    assert_at_rest(Bed::Step, 2, &lake(Bed::Step, 2, "surface_gradient", 10_000));
+    assert_at_rest(
+        Bed::Step,
+        2,
+        &lake(Bed::Step, 2, "surface_gradient", 10_000),
+    );
 }
 
 #[test]

@@ -439,8 +439,10 @@ fn cadam_matches_up_to_rounding_of_the_listed_geometry() {
         wa.x.len(),
         wb.x.len()
     );
-    // block 2 ends at 2.39 + 2.0 = 4.390000000000001 (case: origin + length) against 4.39
-    assert!(bed_dx < 1e-14 && mass < 1e-14, "{bed_dx} {mass}");
+    // block 2 ends at 2.39 + 2.0 = 4.390000000000001 (case: origin + length) against 4.39;
+    // the well-balanced form's t = 0 mass adjustment carries that rounding into the masses
+    // (1.0e-14 relative measured, 3.4e-16 before the adjustment existed)
+    assert!(bed_dx < 1e-14 && mass < 1e-12, "{bed_dx} {mass}");
     assert_eq!(wa.x.len(), wb.x.len());
     let mut pa: Vec<[f64; 2]> = wa.x.iter().map(|x| [x[0], x[1]]).collect();
     let mut pb: Vec<[f64; 2]> = wb.x.iter().map(|x| [x[0], x[1]]).collect();

@@ -211,7 +211,8 @@ mod tests {
             let grad = rv * (k.slope(r) / r);
             s.add(&rv, &grad, 0.25, slope.dot(&xj));
         }
-        assert!((s.gradient() - slope).norm() < 1e-14);
+        // round-off only (release builds contract to FMA differently from debug builds)
+        assert!((s.gradient() - slope).norm() < 1e-12);
     }
 
     #[test]

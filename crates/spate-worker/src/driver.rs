@@ -439,7 +439,32 @@ impl<'a, const D: usize> Driver<'a, D> {
     }
 
     fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
-        let tag = fresh.solver.model().tag(D);
+        let mut tag = fresh.solver.model().tag(D);
+        // Checkpoints written before `numerics.bed_balance` existed ran the reference bed
+        // terms. A scene that omits the field resumes such a checkpoint with those terms (the
+        // same bits as the run that wrote it), not with the newer balanced default.
+        let mut legacy_scene: Option<Scene> = None;
+        if self.scene.numerics.bed_balance.is_none() && self.spec.restart != 0 {
+            if let Some(old) = tag.strip_suffix("/wb=1") {
+                let newest = self
+                    .store
+                    .latest()
+                    .ok()
+                    .flatten()
+                    .and_then(|e| spate_checkpoint::inspect(&e.path).ok());
+                if newest.is_some_and(|i| i.meta.model_tag == old) {
+                    warn!(
+                        "the newest checkpoint was written before the balanced bed form \
+                         (model {old}): resuming it with the reference bed terms it ran with; \
+                         a new run of this scene uses bed_balance \"surface_gradient\""
+                    );
+                    let mut s = self.scene.clone();
+                    s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference);
+                    legacy_scene = Some(s);
+                    tag = old.to_string();
+                }
+            }
+        }
         let expect = Expect::new(self.hash, tag.clone());
         let end_time = fresh.solver.params().end_time;
         let rho_w = fresh.solver.params().rho_w;
@@ -464,7 +489,8 @@ impl<'a, const D: usize> Driver<'a, D> {
                     drop(fresh);
                     let state = loaded.value.state;
                     resumed_flood = loaded.value.flood;
-                    let solver = spate_scene::solver_for::<D>(self.scene, &state);
+                    let scene = legacy_scene.as_ref().unwrap_or(self.scene);
+                    let solver = spate_scene::solver_for::<D>(scene, &state);
                     let t = solver.model().tag(D);
                     if t != tag {
                         return Err(Fail::new(

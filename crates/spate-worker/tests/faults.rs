@@ -278,7 +278,8 @@ fn unloadable_foreign_and_newer_checkpoints_are_refused_with_exit_65() {
     copy_dir(&base, &dir);
     let p = newest_checkpoint(&dir).expect("newest");
     let mut b = std::fs::read(&p).expect("read");
-    b[8..12].copy_from_slice(&2u32.to_le_bytes());
+    let newer = spate_checkpoint::FORMAT_VERSION + 1;
+    b[8..12].copy_from_slice(&newer.to_le_bytes());
     let h = u32::from_le_bytes([b[12], b[13], b[14], b[15]]) as usize;
     let crc = crc32fast::hash(&b[..h - 4]);
     b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
@@ -286,7 +287,7 @@ fn unloadable_foreign_and_newer_checkpoints_are_refused_with_exit_65() {
     let (st, err) = output(cmd("wet-1d", &dir, &[]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(
-        err.contains("format version 2") && err.contains("upgrade spate"),
+        err.contains(&format!("format version {newer}")) && err.contains("upgrade spate"),
         "{err}"
     );
     assert!(p.exists(), "the newer file is kept");

@@ -167,7 +167,14 @@ fn one_d_cases_match_the_hand_written_scenes_to_the_bit_and_run_the_same() {
         ("Case3_hump_1d.txt", "hump-1d-supercritical", 30),
     ] {
         let imp = import(file);
-        let hand = support::scene(job);
+        let mut hand = support::scene(job);
+        // the shipped 1-D dam breaks close both ends with walls (a deliberate deviation from
+        // the seed, whose 1-D domain is open): the case files import the seed's open channel
+        hand.walls.clear();
+        assert_eq!(imp.scene.walls.len(), 0, "{file}");
+        // the shipped supercritical hump chooses the reference bed terms (see its
+        // description); a case file has no such choice and imports the scene format's default
+        hand.numerics.bed_balance = None;
         assert_eq!(imp.scene.numerics, hand.numerics, "{file}");
         assert_eq!(imp.scene.domain, hand.domain, "{file}");
         assert_eq!(imp.scene.bed, hand.bed, "{file}");

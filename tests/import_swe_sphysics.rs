@@ -315,10 +315,11 @@ fn thacker_runs_the_same_as_the_hand_written_scene() {
 
 /// The Okushiri case on the benchmark's 5.488 m grid (the guide prints 5.448).
 fn okushiri_5488() -> (Imported, Scene) {
-    (
-        import("Case2_okushiri_5488.txt"),
-        support::scene("okushiri-2d"),
-    )
+    // the shipped Okushiri scene chooses the reference bed terms (see its description); a
+    // case file has no such choice and imports the scene format's default
+    let mut hand = support::scene("okushiri-2d");
+    hand.numerics.bed_balance = None;
+    (import("Case2_okushiri_5488.txt"), hand)
 }
 
 #[test]

@@ -289,8 +289,8 @@ fn by_hand_lake_at_rest_2d_step_10k_steps() {
 }
 
 #[test]
-#[ignore = "tier 2: 10^4 steps of the reference bed terms on the five 2-D lakes, for the README's side-by-side figures"]
-fn tier2_lake_at_rest_five_beds_10k_steps_reference() {
+#[ignore = "by hand: 10^4 steps of the reference bed terms on the five 2-D lakes, printing the README's side-by-side figures (asserts nothing, so not a CI test)"]
+fn by_hand_lake_at_rest_five_beds_10k_steps_reference() {
     for bed in BEDS {
         lake(bed, 2, "reference", 10_000);
     }

@@ -388,7 +388,8 @@ mod tests {
         m.accumulate(1.5, 0.5, &[s(0.3, 1.0), s(0.6, 1.0)], &bed);
         m.accumulate(2.0, 0.5, &[s(0.1, 4.0), s(0.001, 50.0)], &bed);
         assert_eq!(m.arrival_time, vec![1.5, 0.0]);
-        assert_eq!(m.duration_wet, vec![1.0, 2.0]);
+        // a step counts as wet when it ends wet: cell 1 is dry again at t = 2
+        assert_eq!(m.duration_wet, vec![1.0, 1.5]);
         assert_eq!(m.max_depth, vec![0.3, 0.6]);
         assert_eq!(m.time_of_max_depth, vec![1.5, 1.5]);
         assert_eq!(
@@ -396,7 +397,10 @@ mod tests {
             vec![4.0, 3.0],
             "speeds of dry samples do not count"
         );
-        assert_eq!(m.max_depth_speed, vec![0.4, 0.6]);
+        // 0.2 × 3.0 is 0.6000000000000001 in f64
+        for (got, want) in m.max_depth_speed.iter().zip([0.4, 0.6]) {
+            assert!((got - want).abs() < 1e-15, "{:?}", m.max_depth_speed);
+        }
         assert_eq!(m.max_surface, vec![1.3, 2.6]);
         let r = m.rasters();
         assert_eq!(r[0].2.values, vec![0.3, 0.6]);

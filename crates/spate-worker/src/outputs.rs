@@ -680,16 +680,25 @@ fn sample_gauges<const D: usize>(
 
 /// The exact solution drawn over a 1-D scene's profile plots, if the scene is a dam break
 /// like the shipped `dam-break-1d-*.json`: a flat bed (`flat`, or a `plane_slope` whose
-/// slope is 0 or starts beyond the domain), no walls, and either exactly two `block_1d`
+/// slope is 0 or starts beyond the domain), no walls but at the domain's two ends, and either exactly two `block_1d`
 /// regions that touch (the dam at their common end), each with a constant surface above
 /// the bed and zero velocity, the upstream one (smaller x) deeper — Stoker's solution for
 /// the two depths — or one such block with dry bed downstream of it — Ritter's solution.
 /// Any other scene gets no overlay.
 fn dam_break_overlay(scene: &Scene) -> Option<Overlay> {
-    if scene.dimension != 1 || !scene.walls.is_empty() {
+    if scene.dimension != 1 {
         return None;
     }
     let (x_min, x_max) = (*scene.domain.min.first()?, *scene.domain.max.first()?);
+    // walls only closing the channel's two ends (the shipped dam breaks): the exact solution
+    // holds until a wave reaches them
+    let at_ends = scene.walls.iter().all(|w| match w {
+        spate_scene::Wall::End { at, .. } => *at == x_min || *at == x_max,
+        _ => false,
+    });
+    if !at_ends {
+        return None;
+    }
     let bed = match &scene.bed {
         Bed::Flat { elevation, .. } => *elevation,
         Bed::PlaneSlope {

@@ -90,11 +90,13 @@ fn two_d_interrupted_during_checkpoint_writes_resumes_bit_identical() {
 #[test]
 fn two_d_fast_stop_mid_step_resumes_bit_identical() {
     // every step keeps a snapshot, so a signal mid-step is answered from the state before it
+    // signals from 0.3 s on: the balanced bed's t = 0 mass adjustment takes the first
+    // few hundred milliseconds, and a stop there is not mid-step
     let mid = trials(
         "thacker-2d",
         &["--fast-stop-above-ms", "0"],
         5,
-        (10, 350),
+        (300, 2000),
         4,
     );
     assert!(mid >= 1, "no stop was answered mid-step");

@@ -14,6 +14,7 @@
 
 mod support;
 use spate_exact::{ErrorNorms, Ritter, Stoker};
+use spate_scene::{Bed, BedBalanceSpec, BedBlock, Scene};
 use spate_sph::kernel::w;
 use support::*;
 
@@ -68,7 +69,32 @@ fn stoker_errors(factor: f64) -> Vec<f64> {
 fn ritter_errors(factor: f64) -> (Vec<f64>, f64) {
     let mut s = scene("dam-break-1d-dry");
     scale_spacing(&mut s, factor);
-    let mut run = build1(&s);
+    ritter_errors_of(&s)
+}
+
+/// The shipped dry dam break over a flat bed carried by bottom particles (flat where the
+/// water goes; a raised block behind the upstream wall, out of every kernel's reach, keeps
+/// the bed from being recognised as uniform), so the bed terms of `balance` run.
+fn ritter_over_bottom_particles(balance: BedBalanceSpec) -> Scene {
+    let mut s = scene("dam-break-1d-dry");
+    s.domain.min = vec![-100.0];
+    let block = |lo: f64, hi: f64, elevation: f64| BedBlock {
+        min: vec![lo],
+        max: vec![hi],
+        elevation,
+        spacing: 10.0,
+        h_coefficient: 1.2,
+        manning: 0.0,
+    };
+    s.bed = Bed::Blocks {
+        blocks: vec![block(-30.0, 2000.0, 0.0), block(-100.0, -30.0, 1.0)],
+    };
+    s.numerics.bed_balance = Some(balance);
+    s
+}
+
+fn ritter_errors_of(s: &Scene) -> (Vec<f64>, f64) {
+    let mut run = build1(s);
     let exact = Ritter::new(9.81, 10.0, 1000.0).unwrap();
     let mut max_front_excess = f64::NEG_INFINITY;
     let mut out = Vec::new();
@@ -133,6 +159,28 @@ fn ritter_whole_channel_error_at_every_output() {
     // the particle cloud's edge may sit up to one smoothing length ahead of the exact
     // front at the first steps (particles, not a contour); it must never run faster
     assert!(excess < 12.0, "front ahead of exact by {excess} m");
+}
+
+/// A dry front over a bed of bottom particles: the balanced form must move the water out
+/// over dry ground (its difference form alone sees no surface drop beyond the last particle;
+/// the front term supplies it) as well as the reference form does.
+#[test]
+fn ritter_over_bottom_particles_both_bed_forms() {
+    let (eb, xb) = ritter_errors_of(&ritter_over_bottom_particles(
+        BedBalanceSpec::SurfaceGradient,
+    ));
+    let (er, xr) = ritter_errors_of(&ritter_over_bottom_particles(BedBalanceSpec::Reference));
+    eprintln!("Ritter over bottom particles, rel L1 at 10..50 s: surface_gradient {eb:.4?} (front excess {xb:.2} m), reference {er:.4?} (front excess {xr:.2} m)");
+    for (k, (b, r)) in eb.iter().zip(&er).enumerate() {
+        let t = 10 * (k + 1);
+        // measured 2026-12-18: 2.3–2.6 % (the sparse tip: 101 particles), reference 1.7 %
+        assert!(*b <= 0.03, "surface_gradient: L1 {b:.4e} at t = {t} s");
+        assert!(*r <= 0.02, "reference: L1 {r:.4e} at t = {t} s");
+    }
+    assert!(
+        xb < 12.0 && xr < 12.0,
+        "front ahead of exact: {xb} / {xr} m"
+    );
 }
 
 #[test]

@@ -999,6 +999,13 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
         })
         .collect();
     let (bed, fric) = (model.bed, model.friction);
+    // which bottom particles lie under water (within h of a fluid particle): the dry ones
+    // are the missing side of an edge particle (the front term, balance.rs)
+    let wet_bed = if balanced {
+        wet_bottom(sc, st)
+    } else {
+        Vec::new()
+    };
     (0..f.len())
         .into_par_iter()
         .with_min_len(PAR_GRAIN)
@@ -1013,6 +1020,13 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
             let mut ar = 0.0;
             // balanced form: Σ V_j (η_j − η_i) ∇W_ij(h_i) and its correction matrix
             let mut surf = crate::balance::SurfaceGradient::<D>::new();
+            // and how much of the support is missing (the front term; see balance.rs)
+            let mut deficit = crate::balance::SupportDeficit::<D>::new();
+            // and the reference pressure, which takes over at a front (see balance.rs)
+            let mut p_ref = Vector::<D>::zeros();
+            if balanced {
+                deficit.add_self(ai.k.value(0.0));
+            }
             for &j in lists.of(i) {
                 let j = j as usize;
                 let rv = xi - f.x[j];
@@ -1071,6 +1085,8 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     if balanced {
                         // the pressure is −g∇η below; the pair keeps its stabilisation
                         surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
+                        deficit.add(1.0, ai.k.value(r), &gi);
+                        p_ref -= (gi * bi + gj * bj) * (mj * g / (2.0 * rw));
                         acc -= (gi + gj) * (0.5 * mj * pi);
                     } else {
                         acc -=
@@ -1105,7 +1121,13 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                             // ghost pair: ρ̄ = ρ_i, h̄ = h_i, c̄ = c_i (SCHEME.md §14 item 1)
                             let pi = stab.pi(r.dot(&(vi - vg)), r2, ci, hi, rhoi);
                             // balanced: the ghost carries η_g = η_i, no surface difference
-                            let pressure = if balanced { 0.0 } else { g / rw * bi };
+                            let pressure = if balanced {
+                                deficit.add(mg / f.mass[i], ai.k.value(rn), &grad);
+                                p_ref -= grad * (mg * g / rw * bi);
+                                0.0
+                            } else {
+                                g / rw * bi
+                            };
                             acc -= grad * (mg * (pressure + pi));
                         }
                         ar += (mg / rhoi) * (vi - vg).dot(&grad);
@@ -1153,6 +1175,8 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                             // a buffer particle stands on the bed under particle i (the
                             // boundaries sit where the bed is flat): η_b − η_i = d_b − d_i
                             surf.add(&rv, &gi, mb / rhob, db - di);
+                            deficit.add(1.0, ai.k.value(r), &gi);
+                            p_ref -= gi * (mb * (bi + 1.0) * (g / (2.0 * rw)));
                             acc -= gi * (mb * pi);
                         } else {
                             acc -= gi * (mb * ((bi + 1.0) * (g / (2.0 * rw)) + pi));
@@ -1170,14 +1194,28 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                 0.0
             };
             if balanced {
-                acc += crate::balance::balanced_acceleration(
-                    g,
-                    surf.gradient(),
-                    &acc,
-                    &vi,
-                    &f.bed_grad[i],
-                    &f.bed_hess[i],
-                );
+                // the missing side of an edge particle: the lowest dry bed in its support
+                let blend = match deficit.front(hi) {
+                    Some(weight) => match lowest_dry_bed(sc, st, &wet_bed, &xi, hi) {
+                        // a dry point less than the bed's rise over h below the surface
+                        // is the shoreline between two particles, not a drop
+                        Some(b_dry) => {
+                            let bed_out = b_dry + f.bed_grad[i].norm() * hi;
+                            crate::balance::front_blend(weight, di, ai.eta, bed_out)
+                        }
+                        None => 0.0,
+                    },
+                    None => 0.0,
+                };
+                let (gb, hb) = (&f.bed_grad[i], &f.bed_hess[i]);
+                let a_bal =
+                    crate::balance::balanced_acceleration(g, surf.gradient(), &acc, &vi, gb, hb);
+                if blend > 0.0 {
+                    let a_ref = crate::balance::reference_acceleration(g, p_ref, &acc, &vi, gb, hb);
+                    acc += a_bal * (1.0 - blend) + a_ref * blend;
+                } else {
+                    acc += a_bal;
+                }
             } else if bed {
                 // slope source S_bed = [(g + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b (SCHEME.md §5.3)
                 let gb = f.bed_grad[i];
@@ -1603,6 +1641,69 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
         }
     }
     lost
+}
+
+/// For each bottom particle, whether it lies under water: within its own `h` of a fluid
+/// particle, within the largest fluid `h` of a buffer particle of an open boundary (the
+/// water continues there), or within twice that of a virtual wall particle (the wall closes
+/// the support; what lies behind it is not the missing side). A lattice of fluid particles at
+/// spacing `h/1.2` covers every point between them, so the dry bottom particles are those
+/// beyond the water's edge.
+fn wet_bottom<const D: usize>(sc: &Scratch<D>, st: &State<D>) -> Vec<bool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed_grid.as_ref()) else {
+        return Vec::new();
+    };
+    let wet: Vec<AtomicBool> = (0..bot.len()).map(|_| AtomicBool::new(false)).collect();
+    // a boolean OR: the result does not depend on the order of the stores
+    let mark = |x: &Vector<D>, radius: f64| {
+        grid.for_each_candidate(x, radius, |k| {
+            if (x - bot.x[k]).norm_squared() < radius * radius {
+                wet[k].store(true, Ordering::Relaxed);
+            }
+        });
+    };
+    let f = &st.fluid;
+    (0..f.len())
+        .into_par_iter()
+        .with_min_len(PAR_GRAIN)
+        .for_each(|i| mark(&f.x[i], f.h[i]));
+    let h_max = f.h.iter().cloned().fold(0.0, f64::max);
+    if let Some(ob) = st.open.as_ref() {
+        ob.buffer
+            .x
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .for_each(|x| mark(x, h_max));
+    }
+    if let Some(wl) = st.walls.as_ref() {
+        wl.x.par_iter()
+            .with_min_len(PAR_GRAIN)
+            .for_each(|x| mark(x, 2.0 * h_max));
+    }
+    wet.into_iter().map(AtomicBool::into_inner).collect()
+}
+
+/// The lowest elevation of the dry bottom particles (see [`wet_bottom`]) within the fluid
+/// kernel's reach `2h` of `x` (`None`: no dry bed there, the support is cut by walls or
+/// buffers only).
+fn lowest_dry_bed<const D: usize>(
+    sc: &Scratch<D>,
+    st: &State<D>,
+    wet: &[bool],
+    x: &Vector<D>,
+    h: f64,
+) -> Option<f64> {
+    let (bot, grid) = (st.bottom.as_ref()?, sc.bed_grid.as_ref()?);
+    let reach2 = 4.0 * h * h;
+    let mut lowest: Option<f64> = None;
+    grid.for_each_candidate(x, 2.0 * h, |k| {
+        if !wet[k] && (x - bot.x[k]).norm_squared() < reach2 {
+            let b = bot.elevation[k];
+            lowest = Some(lowest.map_or(b, |l| l.min(b)));
+        }
+    });
+    lowest
 }
 
 fn check_finite<const D: usize>(st: &State<D>) -> Result<(), NumericalError> {

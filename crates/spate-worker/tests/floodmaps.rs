@@ -1,6 +1,8 @@
 //! Flood maps through the run loop: the maximum-depth and arrival-time maps of the 1-D
-//! dry-bed dam break against Ritter's exact solution (its maximum over time, its front),
-//! and a run stopped twice and resumed ends with the same map bytes as a run never stopped.
+//! dry-bed dam break against Ritter's exact solution (its maximum over time, its front), the
+//! 2-D maps of one period of Thacker's oscillation in a paraboloid against the exact
+//! solution's maximum over time and first wetting (a moving shoreline), and a run stopped
+//! twice and resumed ends with the same map bytes as a run never stopped.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,6 +19,10 @@ fn scene() -> PathBuf {
 }
 
 fn attempt(dir: &Path, stop_at: Option<u64>, threads: usize) -> Outcome {
+    attempt_scene(scene(), dir, stop_at, threads)
+}
+
+fn attempt_scene(scene: PathBuf, dir: &Path, stop_at: Option<u64>, threads: usize) -> Outcome {
     let cell: Arc<OnceLock<Weak<Control>>> = Arc::new(OnceLock::new());
     let c2 = Arc::clone(&cell);
     let control = Arc::new(Control::new().on_notice(move |n| {
@@ -29,7 +35,7 @@ fn attempt(dir: &Path, stop_at: Option<u64>, threads: usize) -> Outcome {
         }
     }));
     cell.set(Arc::downgrade(&control)).expect("set once");
-    let mut s = RunSpec::new(scene(), dir);
+    let mut s = RunSpec::new(scene, dir);
     s.stderr = StderrLog::Off;
     s.threads = Some(threads);
     run(s, &control)
@@ -127,6 +133,67 @@ fn maximum_depth_and_arrival_match_ritter() {
     let far = depth.cell_at(1990.0, 0.0).expect("cell");
     assert_eq!(depth.get(far.0, far.1), None);
     assert_eq!(arrival.get(far.0, far.1), None);
+}
+
+/// One period of Thacker's planar oscillation (170 m particles, maps on a 250 m grid): the
+/// maximum-depth map against the exact depth's maximum over 2,000 times of the period, and
+/// the arrival map against the exact first wetting (depth > 1 cm) on the cells the moving
+/// shoreline floods. Every cell counts where either the map or the exact solution is wet.
+#[test]
+fn thacker_maps_match_the_exact_maximum_and_first_wetting() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flood-2d-thacker.json");
+    let o = attempt_scene(scene, tmp.path(), None, 2);
+    assert_eq!(o.exit, Exit::Done, "{}", o.reason);
+    let dir = tmp.path().join("output/flood_maps");
+    let depth = Raster::read(&dir.join("max_depth.tif")).expect("max depth");
+    let arrival = Raster::read(&dir.join("arrival_time.asc")).expect("arrival");
+    assert_eq!((depth.ncols, depth.nrows, depth.dx), (40, 40, 250.0));
+    let exact = spate_exact::ThackerPlanar::seed_case(9.81).expect("Thacker");
+    let (t_end, thr, h0) = (1345.71, 0.01, 10.0);
+    let times: Vec<f64> = (0..=2000).map(|k| t_end * k as f64 / 2000.0).collect();
+    let (mut sum_d, mut worst_d, mut n_d) = (0.0, 0.0_f64, 0);
+    let (mut sum_a, mut n_a, mut wrong_wet) = (0.0, 0, 0);
+    for row in 0..depth.nrows {
+        for col in 0..depth.ncols {
+            let (x, y) = depth.centre(col, row);
+            let series: Vec<f64> = times.iter().map(|&t| exact.depth_at(x, y, t)).collect();
+            let want = series.iter().cloned().fold(0.0_f64, f64::max);
+            let got = depth.get(col, row);
+            if want <= thr && got.is_none() {
+                continue;
+            }
+            let e = (got.unwrap_or(0.0) - want).abs() / h0;
+            sum_d += e;
+            worst_d = worst_d.max(e);
+            n_d += 1;
+            // first wetting of a cell dry at t = 0 and wet later (the shoreline's sweep)
+            let first = times
+                .iter()
+                .zip(&series)
+                .find(|(_, d)| **d > thr)
+                .map(|(t, _)| *t);
+            match (first, arrival.get(col, row)) {
+                (Some(t_exact), Some(t_map)) if t_exact > 0.0 => {
+                    sum_a += (t_map - t_exact).abs() / t_end;
+                    n_a += 1;
+                }
+                (None, Some(_)) => wrong_wet += 1,
+                _ => {}
+            }
+        }
+    }
+    let (mean_d, mean_a) = (sum_d / n_d as f64, sum_a / n_a as f64);
+    eprintln!(
+        "Thacker maps: max depth mean |error|/h0 {mean_d:.4}, worst {worst_d:.4} ({n_d} cells); arrival mean |error|/T {mean_a:.4} ({n_a} cells flooded after t = 0); {wrong_wet} cells wet in the map only"
+    );
+    assert!(n_d > 500 && n_a > 20, "{n_d} cells, {n_a} flooded later");
+    // measured 2026-12-18: 0.0023, 0.0194, 0.0404 (54 s), 76 of 1096 cells
+    assert!(mean_d < 0.005, "mean max-depth error {mean_d}");
+    assert!(worst_d < 0.04, "worst max-depth error {worst_d}");
+    assert!(mean_a < 0.06, "mean arrival error {mean_a}");
+    assert!(wrong_wet <= 120, "{wrong_wet} cells wet in the map only");
 }
 
 #[test]

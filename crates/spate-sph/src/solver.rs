@@ -376,14 +376,32 @@ fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`.
+/// Largest density ratio `ρ/ρ0` the smoothing length follows: beyond it `h` stays at
+/// `h0·(1/100)^(1/D)` (a tenth of `h0` in 2-D). A particle that starts in a film a fraction of
+/// a millimetre deep (a shoreline particle of a balanced lake keeps its own tiny depth as
+/// `ρ0`) and is then flooded would otherwise shrink its `h`, and the time step with it, by
+/// the square root of the flood's depth over the film's: the Okushiri run-up took the step
+/// below 1e-8 s that way. No validation case comes near the ratio.
+pub const DENSITY_RATIO_MAX: f64 = 100.0;
+
+/// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`, with `ρ/ρ0` at most
+/// [`DENSITY_RATIO_MAX`].
 #[inline(always)]
 fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
-    if D == 1 {
-        h0 * rho0 / rho
-    } else {
-        h0 * (rho0 / rho).sqrt()
+    // the unfloored expressions keep their association (the same bits as before the floor)
+    let floored = h_floored(rho0, rho);
+    match (D, floored) {
+        (1, false) => h0 * rho0 / rho,
+        (1, true) => h0 / DENSITY_RATIO_MAX,
+        (_, false) => h0 * (rho0 / rho).sqrt(),
+        (_, true) => h0 * (1.0 / DENSITY_RATIO_MAX).sqrt(),
     }
+}
+
+/// Whether `h_of_rho` is at its floor for this density (see [`DENSITY_RATIO_MAX`]).
+#[inline(always)]
+fn h_floored(rho0: f64, rho: f64) -> bool {
+    rho > DENSITY_RATIO_MAX * rho0
 }
 
 /// One component of the MUSCL-limited velocity (or depth) jump `q_R − q_L` (SCHEME.md §4.3).
@@ -1364,7 +1382,11 @@ fn density_solve<const D: usize>(
                     }
                     let res = rho - s;
                     converged = res.abs() < p.nr_tolerance * rho;
-                    if !fixed_point {
+                    if !fixed_point && h_floored(rho0, rho) {
+                        // h at its floor does not follow ρ: the density is the sum at that h
+                        rho = s;
+                        h = h_of_rho::<D>(h0, rho0, rho);
+                    } else if !fixed_point {
                         let next = rho * (1.0 - dim * res / (dim * res + alpha));
                         if next > 0.0 && next.is_finite() {
                             rho = next;

@@ -1,7 +1,8 @@
 //! Flood maps through the run loop: the maximum-depth and arrival-time maps of the 1-D
 //! dry-bed dam break against Ritter's exact solution (its maximum over time, its front), the
 //! 2-D maps of one period of Thacker's oscillation in a paraboloid against the exact
-//! solution's maximum over time and first wetting (a moving shoreline), and a run stopped
+//! solution (maximum depth, speed, depth × speed and surface over time, first wetting and
+//! duration wet, with a moving shoreline), and a run stopped
 //! twice and resumed ends with the same map bytes as a run never stopped.
 
 use std::collections::BTreeMap;
@@ -139,6 +140,8 @@ fn maximum_depth_and_arrival_match_ritter() {
 /// maximum-depth map against the exact depth's maximum over 2,000 times of the period, and
 /// the arrival map against the exact first wetting (depth > 1 cm) on the cells the moving
 /// shoreline floods. Every cell counts where either the map or the exact solution is wet.
+/// On the cells wet over 90 % of the period, the maximum speed against ζω (the exact speed
+/// is uniform), depth × speed, the maximum surface and the duration wet.
 #[test]
 fn thacker_maps_match_the_exact_maximum_and_first_wetting() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -149,12 +152,24 @@ fn thacker_maps_match_the_exact_maximum_and_first_wetting() {
     let dir = tmp.path().join("output/flood_maps");
     let depth = Raster::read(&dir.join("max_depth.tif")).expect("max depth");
     let arrival = Raster::read(&dir.join("arrival_time.asc")).expect("arrival");
+    let speed = Raster::read(&dir.join("max_speed.tif")).expect("max speed");
+    let hazard = Raster::read(&dir.join("max_depth_speed.tif")).expect("max depth x speed");
+    let surface = Raster::read(&dir.join("max_surface.tif")).expect("max surface");
+    let duration = Raster::read(&dir.join("duration_wet.tif")).expect("duration wet");
     assert_eq!((depth.ncols, depth.nrows, depth.dx), (40, 40, 250.0));
     let exact = spate_exact::ThackerPlanar::seed_case(9.81).expect("Thacker");
     let (t_end, thr, h0) = (1345.71, 0.01, 10.0);
     let times: Vec<f64> = (0..=2000).map(|k| t_end * k as f64 / 2000.0).collect();
     let (mut sum_d, mut worst_d, mut n_d) = (0.0, 0.0_f64, 0);
     let (mut sum_a, mut n_a, mut wrong_wet) = (0.0, 0, 0);
+    // speed, depth × speed, surface and duration on the cells wet over most of the period
+    // (away from the shoreline band, where the kernel's reach dominates a 250 m cell)
+    let (mut e_speed, mut e_hazard, mut e_surface, mut e_duration, mut n_in) =
+        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0);
+    let speed_exact = {
+        let u = exact.uniform_velocity(0.0);
+        (u[0] * u[0] + u[1] * u[1]).sqrt() // ζω, the same at every time
+    };
     for row in 0..depth.nrows {
         for col in 0..depth.ncols {
             let (x, y) = depth.centre(col, row);
@@ -174,6 +189,23 @@ fn thacker_maps_match_the_exact_maximum_and_first_wetting() {
                 .zip(&series)
                 .find(|(_, d)| **d > thr)
                 .map(|(t, _)| *t);
+            let wet_time =
+                series.iter().filter(|d| **d > thr).count() as f64 / series.len() as f64 * t_end;
+            if want > 0.5 && wet_time > 0.9 * t_end {
+                let eta_max = times
+                    .iter()
+                    .zip(&series)
+                    .filter(|(_, d)| **d > thr)
+                    .map(|(t, _)| exact.surface_plane(x, y, *t))
+                    .fold(f64::MIN, f64::max);
+                let rel = |got: Option<f64>, want: f64| (got.unwrap_or(0.0) - want).abs() / want;
+                e_speed = e_speed.max(rel(speed.get(col, row), speed_exact));
+                e_hazard = e_hazard.max(rel(hazard.get(col, row), speed_exact * want));
+                e_surface =
+                    e_surface.max((surface.get(col, row).unwrap_or(0.0) - eta_max).abs() / h0);
+                e_duration = e_duration.max(rel(duration.get(col, row), wet_time));
+                n_in += 1;
+            }
             match (first, arrival.get(col, row)) {
                 (Some(t_exact), Some(t_map)) if t_exact > 0.0 => {
                     sum_a += (t_map - t_exact).abs() / t_end;
@@ -188,7 +220,18 @@ fn thacker_maps_match_the_exact_maximum_and_first_wetting() {
     eprintln!(
         "Thacker maps: max depth mean |error|/h0 {mean_d:.4}, worst {worst_d:.4} ({n_d} cells); arrival mean |error|/T {mean_a:.4} ({n_a} cells flooded after t = 0); {wrong_wet} cells wet in the map only"
     );
-    assert!(n_d > 500 && n_a > 20, "{n_d} cells, {n_a} flooded later");
+    eprintln!(
+        "Thacker maps on {n_in} cells wet over 90 % of the period: worst max speed error {e_speed:.4} (exact ζω = {speed_exact:.4} m/s), max depth × speed {e_hazard:.4}, max surface {e_surface:.4}·h0, duration wet {e_duration:.4}"
+    );
+    assert!(
+        n_d > 500 && n_a > 20 && n_in > 80,
+        "{n_d} cells, {n_a} flooded later, {n_in} inside"
+    );
+    // measured 2026-12-18 on 120 cells: 0.0012, 0.0029, 0.0039·h0, 0.060
+    assert!(e_speed < 0.01, "max speed off by {e_speed}");
+    assert!(e_hazard < 0.02, "max depth × speed off by {e_hazard}");
+    assert!(e_surface < 0.01, "max surface off by {e_surface}·h0");
+    assert!(e_duration < 0.1, "duration wet off by {e_duration}");
     // measured 2026-12-18: 0.0023, 0.0194, 0.0404 (54 s), 76 of 1096 cells
     assert!(mean_d < 0.005, "mean max-depth error {mean_d}");
     assert!(worst_d < 0.04, "worst max-depth error {worst_d}");

@@ -167,9 +167,26 @@ impl<const D: usize> Default for SupportDeficit<D> {
     }
 }
 
+/// The bed-following slope source `[(g_n + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b` (SCHEME.md §5.3)
+/// for the acceleration `a` summed so far: `g_n = g` in the reference form; `g_n = 0` in the
+/// balanced form, whose `−g∇η` already holds the `g∇b` part. The one place all three paths
+/// (reference, balanced, the front's blend) compute it.
+#[inline(always)]
+pub fn slope_source<const D: usize>(
+    g_n: f64,
+    a: &Vector<D>,
+    v: &Vector<D>,
+    grad_b: &Vector<D>,
+    hess_b: &Matrix<D>,
+) -> Vector<D> {
+    let hv = hess_b * v;
+    let s = (g_n + v.dot(&hv) + a.dot(grad_b)) / (1.0 + grad_b.norm_squared());
+    grad_b * s
+}
+
 /// The increment of particle `i`'s acceleration from the balanced pressure and bed terms:
-/// `−g∇η − [(vᵀHv + a'·∇b)/(1 + |∇b|²)]∇b` with `a' = a_stab − g∇η`, where `a_stab` is the
-/// acceleration summed so far (stabilisation only).
+/// `−g∇η` less the [`slope_source`] without its `g` for `a' = a_stab − g∇η`, where `a_stab`
+/// is the acceleration summed so far (stabilisation only).
 #[inline(always)]
 pub fn balanced_acceleration<const D: usize>(
     g: f64,
@@ -180,13 +197,11 @@ pub fn balanced_acceleration<const D: usize>(
     hess_b: &Matrix<D>,
 ) -> Vector<D> {
     let pressure = grad_eta * (-g);
-    let a_prime = a_stab + pressure;
-    let s = (v.dot(&(hess_b * v)) + a_prime.dot(grad_b)) / (1.0 + grad_b.norm_squared());
-    pressure - grad_b * s
+    pressure - slope_source(0.0, &(a_stab + pressure), v, grad_b, hess_b)
 }
 
-/// The reference form's increment (SCHEME.md §5.3): the symmetric pressure `p_ref` plus the
-/// slope source `−[(g + vᵀHv + a·∇b)/(1 + |∇b|²)]∇b` with `a = a_stab + p_ref`.
+/// The reference form's increment: the symmetric pressure `p_ref` less the
+/// [`slope_source`] for `a = a_stab + p_ref`.
 #[inline(always)]
 pub fn reference_acceleration<const D: usize>(
     g: f64,
@@ -196,9 +211,7 @@ pub fn reference_acceleration<const D: usize>(
     grad_b: &Vector<D>,
     hess_b: &Matrix<D>,
 ) -> Vector<D> {
-    let a = a_stab + p_ref;
-    let s = (g + v.dot(&(hess_b * v)) + a.dot(grad_b)) / (1.0 + grad_b.norm_squared());
-    p_ref - grad_b * s
+    p_ref - slope_source(g, &(a_stab + p_ref), v, grad_b, hess_b)
 }
 
 /// What [`balance_masses`] did.

@@ -1235,11 +1235,8 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     acc += a_bal;
                 }
             } else if bed {
-                // slope source S_bed = [(g + vᵀHv + a·∇b)/(1 + |∇b|²)] ∇b (SCHEME.md §5.3)
-                let gb = f.bed_grad[i];
-                let hv = f.bed_hess[i] * vi;
-                let s = (g + vi.dot(&hv) + acc.dot(&gb)) / (1.0 + gb.norm_squared());
-                acc -= gb * s;
+                // slope source S_bed (SCHEME.md §5.3)
+                acc -= crate::balance::slope_source(g, &acc, &vi, &f.bed_grad[i], &f.bed_hess[i]);
             }
             (acc, ar, k)
         })

@@ -612,6 +612,7 @@ impl<'a, const D: usize> Driver<'a, D> {
         });
         self.fast = Some(Arc::clone(&fast));
         let flag = self.control.stop_flag();
+        let wake = self.control.wake_pipe();
         let store = self.store.clone();
         let meta0 = CheckpointMeta {
             solver_version: SOLVER_VERSION.into(),
@@ -628,7 +629,9 @@ impl<'a, const D: usize> Driver<'a, D> {
             .name("spate-fast-stop".into())
             .spawn(move || {
                 tracing::dispatcher::with_default(&dispatch, || loop {
-                    std::thread::sleep(Duration::from_millis(5));
+                    // woken at once by a stop signal; the timeout notices `done` and stops
+                    // asked for without a signal (`Control::request_stop`)
+                    Control::wait_for_signal(wake.as_deref(), Duration::from_millis(5));
                     if fast.done.load(Ordering::SeqCst) {
                         return;
                     }

@@ -1,6 +1,8 @@
 //! What a run is asked to do ([`RunSpec`]), how it is steered while it runs ([`Control`]) and
 //! how it ended ([`Outcome`]).
 
+use std::io::Read;
+use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -168,6 +170,9 @@ type Observer = Box<dyn Fn(&Notice) + Send + Sync>;
 pub struct Control {
     stop: Arc<AtomicUsize>,
     observer: Option<Observer>,
+    /// Read end of a self-pipe the stop signals write a byte to (after setting `stop`), so
+    /// a thread can sleep until a signal instead of polling the flag.
+    wake: Option<Arc<UnixStream>>,
 }
 
 impl Default for Control {
@@ -194,6 +199,7 @@ impl Control {
         Control {
             stop: Arc::new(AtomicUsize::new(0)),
             observer: None,
+            wake: None,
         }
     }
 
@@ -203,10 +209,14 @@ impl Control {
     /// (exit 74) instead of killing the process. Process-wide: for the process that owns the
     /// run (the worker binary, `spate run`).
     pub fn with_signals() -> std::io::Result<Control> {
-        let c = Control::new();
+        let mut c = Control::new();
+        let (rx, tx) = UnixStream::pair()?;
         for s in STOP_SIGNALS {
+            // the flag first: a thread woken by the pipe must find it set
             signal_hook::flag::register_usize(s, Arc::clone(&c.stop), s as usize)?;
+            signal_hook::low_level::pipe::register(s, tx.try_clone()?)?;
         }
+        c.wake = Some(Arc::new(rx));
         // SAFETY: setting a signal's disposition to SIG_IGN has no preconditions.
         unsafe {
             libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
@@ -236,6 +246,34 @@ impl Control {
 
     pub(crate) fn stop_flag(&self) -> Arc<AtomicUsize> {
         Arc::clone(&self.stop)
+    }
+
+    /// Waits until a stop signal arrives or `timeout` passes (at once after a signal that
+    /// came earlier and was not yet waited for). Without signal handlers it just sleeps.
+    pub(crate) fn wait_for_signal(wake: Option<&UnixStream>, timeout: Duration) {
+        let Some(mut rx) = wake else {
+            std::thread::sleep(timeout);
+            return;
+        };
+        let mut buf = [0u8; 16];
+        let waited = rx.set_read_timeout(Some(timeout)).is_ok()
+            && match rx.read(&mut buf) {
+                Ok(n) => n > 0,
+                Err(e) => matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                ),
+            };
+        if !waited {
+            // a wait that failed (or a closed pipe) must not turn into a busy loop
+            std::thread::sleep(timeout);
+        }
+    }
+
+    pub(crate) fn wake_pipe(&self) -> Option<Arc<UnixStream>> {
+        self.wake.clone()
     }
 
     pub(crate) fn notify(&self, n: Notice) {

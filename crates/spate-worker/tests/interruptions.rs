@@ -14,9 +14,22 @@ use common::*;
 /// One family of trials: `n` runs of `scene` with `extra` options, each interrupted up to
 /// `max_int` times after a random delay in `delay_ms`.
 fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u32) -> u32 {
+    trials_from(scene, extra, n, delay_ms, max_int, DelayFrom::Spawn)
+}
+
+/// [`trials`] with the delays counted as `from` says.
+fn trials_from(
+    scene: &str,
+    extra: &[&str],
+    n: u32,
+    delay_ms: (u64, u64),
+    max_int: u32,
+    from: DelayFrom,
+) -> u32 {
     let want = reference(scene, &[]);
     // Signals must land while the run is going on whatever the build and machine speed:
-    // cap the random delays at 60 % of an uninterrupted run with the same options.
+    // cap the random delays at 60 % of an uninterrupted run with the same options (counted
+    // from its start event when the delays are).
     let probe = tempfile::tempdir().expect("tempdir");
     let t0 = std::time::Instant::now();
     let (st, err) = output(cmd(scene, &probe.path().join("probe"), extra));
@@ -25,7 +38,10 @@ fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u3
         Some(0),
         "uninterrupted {scene} run failed: {err}"
     );
-    let run_ms = t0.elapsed().as_millis() as u64;
+    let mut run_ms = t0.elapsed().as_millis() as u64;
+    if from == DelayFrom::Start {
+        run_ms = stepping_ms(&probe.path().join("probe")).unwrap_or(run_ms);
+    }
     let hi = delay_ms.1.min(run_ms * 6 / 10).max(10);
     let delay_ms = (delay_ms.0.min(hi / 3).max(2), hi);
     let mut rng = Rng::new(&format!("{scene} {extra:?}"));
@@ -33,7 +49,7 @@ fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u3
     for i in 0..n {
         let tmp = tempfile::tempdir().expect("tempdir");
         let dir = tmp.path().join("run");
-        let t = run_interrupted(scene, &dir, extra, &mut rng, delay_ms, max_int);
+        let t = run_interrupted(scene, &dir, extra, &mut rng, delay_ms, max_int, from);
         let got = result(&dir);
         assert_same(&format!("{scene} {extra:?} trial {i}"), &got, &want);
         ints += t.interrupted;
@@ -53,6 +69,29 @@ fn trials(scene: &str, extra: &[&str], n: u32, delay_ms: (u64, u64), max_int: u3
         "{scene}: too few interruptions landed ({ints} in {n} trials)"
     );
     mid
+}
+
+/// Milliseconds from the `start` event to the `end` event of a finished run's log.
+fn stepping_ms(dir: &std::path::Path) -> Option<u64> {
+    let ev = log_events(&dir.join("log.jsonl"));
+    let ts = |name: &str| {
+        ev.iter()
+            .find(|e| e["event"] == name)
+            .and_then(|e| e["ts"].as_str())
+            .and_then(clock_ms)
+    };
+    Some(ts("end")?.saturating_sub(ts("start")?))
+}
+
+/// Milliseconds since midnight of an RFC 3339 UTC time stamp `...THH:MM:SS.mmmZ` (the runs
+/// here last seconds; a run across midnight gives `None`).
+fn clock_ms(t: &str) -> Option<u64> {
+    let clock = t.split('T').nth(1)?.trim_end_matches('Z');
+    let mut parts = clock.split(':');
+    let h: u64 = parts.next()?.parse().ok()?;
+    let m: u64 = parts.next()?.parse().ok()?;
+    let s: f64 = parts.next()?.parse().ok()?;
+    Some(h * 3_600_000 + m * 60_000 + (s * 1000.0) as u64)
 }
 
 #[test]
@@ -89,15 +128,17 @@ fn two_d_interrupted_during_checkpoint_writes_resumes_bit_identical() {
 
 #[test]
 fn two_d_fast_stop_mid_step_resumes_bit_identical() {
-    // every step keeps a snapshot, so a signal mid-step is answered from the state before it
-    // signals from 0.3 s on: the balanced bed's t = 0 mass adjustment takes the first
-    // few hundred milliseconds, and a stop there is not mid-step
-    let mid = trials(
+    // every step keeps a snapshot, so a signal mid-step is answered from the state before it;
+    // the delays count from the attempt's start event: the setup before it (the balanced
+    // bed's t = 0 mass adjustment) takes longer than the steps of this small scene, and a
+    // stop there is not mid-step
+    let mid = trials_from(
         "thacker-2d",
         &["--fast-stop-above-ms", "0"],
         5,
-        (300, 2000),
+        (0, 2000),
         4,
+        DelayFrom::Start,
     );
     assert!(mid >= 1, "no stop was answered mid-step");
 }

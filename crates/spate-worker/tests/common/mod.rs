@@ -209,9 +209,26 @@ pub struct Trial {
     pub mid_step: u32,
 }
 
+/// When the random delay before a signal starts counting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DelayFrom {
+    /// From the spawn of the worker process (signals can land during its setup).
+    Spawn,
+    /// From the attempt's `start` event in `log.jsonl` (setup done, the steps begin).
+    Start,
+}
+
+/// Number of `start` events in a run directory's log.
+pub fn start_events(dir: &Path) -> usize {
+    log_events(&dir.join("log.jsonl"))
+        .iter()
+        .filter(|e| e["event"] == "start")
+        .count()
+}
+
 /// Runs `scene_name` in `dir` to the end, interrupting each attempt with a random stop
-/// signal after a random delay in `delay_ms`, and resuming (restart mode 2). Each attempt
-/// must exit 75 (interrupted) or 0 (done).
+/// signal after a random delay in `delay_ms` (counted as `from` says), and resuming
+/// (restart mode 2). Each attempt must exit 75 (interrupted) or 0 (done).
 pub fn run_interrupted(
     scene_name: &str,
     dir: &Path,
@@ -219,16 +236,27 @@ pub fn run_interrupted(
     rng: &mut Rng,
     delay_ms: (u64, u64),
     max_interruptions: u32,
+    from: DelayFrom,
 ) -> Trial {
     let mut t = Trial::default();
     loop {
         assert!(t.attempts < 60, "{scene_name}: too many attempts");
+        let starts_before = start_events(dir);
         let mut c = cmd(scene_name, dir, extra);
         c.stdout(Stdio::null()).stderr(Stdio::piped());
         let mut child = c.spawn().expect("spawn worker");
         t.attempts += 1;
         let mut signalled = false;
         if t.interrupted < max_interruptions {
+            if from == DelayFrom::Start {
+                let give_up = Instant::now() + Duration::from_secs(60);
+                while start_events(dir) == starts_before
+                    && Instant::now() < give_up
+                    && child.try_wait().expect("try_wait").is_none()
+                {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
             let delay = rng.range(delay_ms.0, delay_ms.1);
             let until = Instant::now() + Duration::from_millis(delay);
             while Instant::now() < until {

@@ -325,11 +325,14 @@ impl NeighbourLists {
         }
         let levels = Levels::new(x, reach);
         // Chunks of particles fill one buffer each (few allocations); concatenated in chunk
-        // order, so the result does not depend on the thread count.
+        // order, so the result does not depend on the thread count. A chunk is already a
+        // grain of work (CHUNK ≥ PAR_GRAIN particles): the chunks are split one by one (with
+        // a grain of PAR_GRAIN chunks, every scene below 131,072 particles built its lists
+        // on one thread).
         const CHUNK: usize = 512;
+        const _: () = assert!(CHUNK >= PAR_GRAIN);
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .with_min_len(PAR_GRAIN)
             .map(|c| {
                 let mut counts = Vec::with_capacity(CHUNK);
                 let mut buf: Vec<u32> = Vec::with_capacity(CHUNK * 40);
@@ -382,7 +385,6 @@ impl NeighbourLists {
         }
         parts
             .into_par_iter()
-            .with_min_len(PAR_GRAIN)
             .for_each(|(dst, src)| dst.copy_from_slice(src));
         let mut anchor = vec![0.0; D * n];
         anchor

@@ -33,6 +33,12 @@ pub struct CellGrid<const D: usize> {
 impl<const D: usize> CellGrid<D> {
     /// Build a grid of cells of side (at least) `cell` over the points `x`.
     pub fn build(x: &[Vector<D>], cell: f64) -> Self {
+        Self::build_preferring(x, cell, cell)
+    }
+
+    /// Build a grid of cells of side `fine` over the points `x` if that stays within the
+    /// cell-count bound, else of side (at least) `coarse` (a sparse cloud in a large box).
+    pub fn build_preferring(x: &[Vector<D>], fine: f64, coarse: f64) -> Self {
         // bounding box: a min/max reduction, exact in any order
         let (mut lo, mut hi) = x
             .par_iter()
@@ -59,12 +65,18 @@ impl<const D: usize> CellGrid<D> {
             lo = Vector::<D>::zeros();
             hi = Vector::<D>::zeros();
         }
-        let mut cell = if cell.is_finite() && cell > 0.0 {
-            cell
-        } else {
-            1.0
-        };
+        let valid = |c: f64| if c.is_finite() && c > 0.0 { c } else { 1.0 };
         let max_cells = MAX_CELLS_PER_PARTICLE * x.len() + 64;
+        let count = |c: f64| {
+            (0..D).fold(1usize, |t, d| {
+                t.saturating_mul(((hi[d] - lo[d]) / c).floor() as usize + 1)
+            })
+        };
+        let mut cell = if count(valid(fine)) <= max_cells {
+            valid(fine)
+        } else {
+            valid(coarse)
+        };
         let mut dims = [1usize; D];
         loop {
             let mut total = 1usize;
@@ -188,7 +200,7 @@ struct Level<const D: usize> {
 /// so the cells everyone scans are not inflated by the few particles with a large `h`
 /// (near-dry particles at a front, SCHEME.md pitfall 2); levels above 0 with at most
 /// `MAX_LARGE` particles are scanned as one flat list. A scene with a uniform `h` has one
-/// level, one grid of cells `2·reach`.
+/// level, one grid of cells `reach` (half the search radius `2·reach`, see `CELL_OF_RADIUS`).
 struct Levels<const D: usize> {
     grids: Vec<Level<D>>,
     flat: Vec<u32>,
@@ -199,6 +211,10 @@ const LEVEL0_QUANTILE: f64 = 0.75;
 /// Level 0 takes reaches up to this factor above the quantile: with a nearly uniform `h`
 /// (small variations from the depth solve) a second level would only double the cell visits.
 const LEVEL0_SLACK: f64 = 1.5;
+/// Cell side of a level's grid as a fraction of its smallest search radius: a query of
+/// radius `R` then scans 5 × 5 cells of side `R/2` (area 6.25 R²) instead of 3 × 3 of side
+/// `R` (9 R²), about 30 % fewer candidates in 2-D for 16 more (cheap) cell visits.
+const CELL_OF_RADIUS: f64 = 0.5;
 /// Highest level (cell side `c0·2^MAX_LEVEL`; anything larger lands there too).
 const MAX_LEVEL: usize = 24;
 
@@ -236,7 +252,7 @@ impl<const D: usize> Levels<D> {
                 .reduce(|| 0.0, f64::max);
             return Levels {
                 grids: vec![Level {
-                    grid: CellGrid::build(x, cell),
+                    grid: CellGrid::build_preferring(x, cell * CELL_OF_RADIUS, cell),
                     cell,
                     members: None,
                 }],
@@ -269,7 +285,7 @@ impl<const D: usize> Levels<D> {
                 .map(|&j| x[j as usize])
                 .collect();
             grids.push(Level {
-                grid: CellGrid::build(&pos, cell),
+                grid: CellGrid::build_preferring(&pos, cell * CELL_OF_RADIUS, cell),
                 cell,
                 members: Some(members),
             });

@@ -134,3 +134,61 @@ pub fn print_json(v: &serde_json::Value) -> Result<(), CliError> {
     println!("{s}");
     Ok(())
 }
+
+/// The particle count and the refinement counters of a progress event of `log.jsonl`
+/// (variable resolution: `splits` and `merges` are counted since the run began).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ParticleCounts {
+    /// Fluid particles at that step.
+    pub particles: u64,
+    /// Particles split so far.
+    pub splits: u64,
+    /// Merges so far.
+    pub merges: u64,
+}
+
+impl ParticleCounts {
+    /// The counts of a progress event, `None` if it has no particle count (an older worker).
+    pub fn of_event(v: &serde_json::Value) -> Option<ParticleCounts> {
+        let n = |k: &str| v.get(k).and_then(|x| x.as_u64());
+        Some(ParticleCounts {
+            particles: n("particles")?,
+            splits: n("splits").unwrap_or(0),
+            merges: n("merges").unwrap_or(0),
+        })
+    }
+
+    /// `4374 particles` or `18786 particles (14412 splits, 0 merges so far)`: the
+    /// refinement counters only once the run has split or merged.
+    pub fn describe(&self) -> String {
+        if self.splits == 0 && self.merges == 0 {
+            format!("{} particles", self.particles)
+        } else {
+            format!(
+                "{} particles ({} splits, {} merges so far)",
+                self.particles, self.splits, self.merges
+            )
+        }
+    }
+}
+
+/// The particle counts of the newest progress event in a job's `log.jsonl` (`None`: no
+/// log, or no progress event with a particle count yet). Lines that are not JSON (one still
+/// being written) are skipped.
+pub fn last_particle_counts(log: &std::path::Path) -> Option<ParticleCounts> {
+    use std::io::BufRead;
+    let f = std::fs::File::open(log).ok()?;
+    let mut last = None;
+    for line in std::io::BufReader::new(f).lines() {
+        let Ok(line) = line else { break };
+        if !line.contains("\"progress\"") {
+            continue;
+        }
+        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line) {
+            if v.get("event").and_then(|e| e.as_str()) == Some("progress") {
+                last = ParticleCounts::of_event(&v).or(last);
+            }
+        }
+    }
+    last
+}

@@ -561,3 +561,37 @@ fn seed_scenes_submit_with_their_bed_files() {
     assert!(n >= 1, "no seed scenes in {}", jobs.display());
     assert!(e.store().job("1").is_ok());
 }
+
+#[test]
+fn show_and_watch_report_particles_splits_and_merges() {
+    let e = Env::new();
+    let sc = e.scene("refined", 5, 1, serde_json::json!({}));
+    let id = e.submit(&sc, &[]);
+    let mut serve = e.serve(&["--until-idle"]);
+    let st = common::wait_child(&mut serve, 60);
+    assert!(st.success(), "serve: {st}\n{}", e.serve_log());
+    // the progress events a refining worker writes (splits and merges counted since t = 0);
+    // the newest one counts, a line cut short by a crash is skipped
+    let log = e.store().job(&id).expect("job").log_path();
+    let mut text = std::fs::read_to_string(&log).unwrap_or_default();
+    for (step, particles, splits, merges) in [(10, 4374, 0, 0), (20, 18786, 14412, 7)] {
+        text.push_str(
+            &serde_json::json!({"event": "progress", "step": step, "time": 0.1 * step as f64,
+                "end_time": 5.0, "particles": particles, "splits": splits, "merges": merges})
+            .to_string(),
+        );
+        text.push('\n');
+    }
+    text.push_str("{\"event\": \"progress\", \"particles\": 9");
+    std::fs::write(&log, text).expect("write log");
+    let show = e.ok(&["show", &id]);
+    assert!(
+        show.contains("particles  18786 particles (14412 splits, 7 merges so far)"),
+        "{show}"
+    );
+    let watch = e.ok(&["watch", &id]);
+    assert!(
+        watch.contains("18786 particles (14412 splits, 7 merges so far)"),
+        "{watch}"
+    );
+}

@@ -7,7 +7,7 @@ use spate_jobs::{format_duration, Store};
 
 use crate::error::CliError;
 use crate::slurm;
-use crate::util::{print_json, print_table, progress_pct, short_f, sim_time};
+use crate::util::{last_particle_counts, print_json, print_table, progress_pct, short_f, sim_time};
 
 /// Arguments of `spate show`.
 #[derive(Debug, Args)]
@@ -64,6 +64,9 @@ pub fn run(store: &Store, a: ShowArgs) -> Result<ExitCode, CliError> {
         sim_time(&m),
         opt(m.progress.map(|p| p.step.to_string()))
     );
+    if let Some(c) = last_particle_counts(&dir.log_path()) {
+        println!("particles  {}", c.describe());
+    }
     println!("budget     {}", opt(m.budget_s.map(format_duration)));
     println!(
         "checkpoint every {} wall / {} sim; latest {}",

@@ -11,7 +11,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use spate_jobs::{format_duration, JobDir, JobState, Store};
 
 use crate::error::CliError;
-use crate::util::short_f;
+use crate::util::{short_f, ParticleCounts};
 
 /// Arguments of `spate watch`.
 #[derive(Debug, Args)]
@@ -32,6 +32,7 @@ struct Seen {
     end_time: f64,
     eta_s: Option<f64>,
     rate: Option<f64>,
+    counts: Option<ParticleCounts>,
 }
 
 fn read_progress(dir: &JobDir, seen: &mut Seen) {
@@ -56,6 +57,7 @@ fn read_progress(dir: &JobDir, seen: &mut Seen) {
                 seen.end_time = num("end_time").unwrap_or(seen.end_time);
                 seen.eta_s = num("eta_s");
                 seen.rate = num("rate");
+                seen.counts = ParticleCounts::of_event(&v).or(seen.counts);
             }
         }
         line.clear();
@@ -135,6 +137,9 @@ pub fn run(store: &Store, a: WatchArgs) -> Result<ExitCode, CliError> {
                 short_f(seen.time),
                 short_f(seen.end_time)
             );
+            if let Some(c) = seen.counts {
+                msg.push_str(&format!(", {},", c.describe()));
+            }
             if let Some(e) = seen.eta_s.filter(|e| e.is_finite() && *e >= 0.0) {
                 msg.push_str(&format!(" eta {}", format_duration(e as u64)));
             }

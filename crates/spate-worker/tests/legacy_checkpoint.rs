@@ -72,6 +72,18 @@ fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
         .args(["-q", "--restart", "1"]);
     let (status, stderr) = output(c);
     assert_eq!(status.code(), Some(0), "{stderr}");
+    // it resumed from the 0.1.0 checkpoint (a fresh start would end the same)
+    let start = log_events(&dir.join("log.jsonl"))
+        .into_iter()
+        .find(|e| e["event"] == "start")
+        .expect("a start event");
+    assert_eq!(start["step"], 36, "{start}");
+    assert!(
+        start["resumed_from"]
+            .as_str()
+            .is_some_and(|f| f.ends_with("ckpt-000000000036.spck")),
+        "{start}"
+    );
     let last = newest_checkpoint(&dir).expect("a final checkpoint");
     let got: State<1> = load_path(&last, &expect)
         .unwrap_or_else(|e| panic!("{e}"))

@@ -1,0 +1,133 @@
+//! Checkpoints of format version 2 — the first with the refinement ledger and the split and
+//! merged particles in the state — keep loading, and a run resumed from one with this build
+//! ends bit-identical to the run that wrote them.
+//!
+//! `tests/fixtures/state-format-2/` holds a small 2-D cylindrical dam break on a dry bed
+//! that splits and merges everywhere (`scene.json`), the frames (`output/`) and two
+//! checkpoints that `spate-worker --scene scene.json --checkpoint-every-sim 0.15` wrote of
+//! it on 2026-12-18: step 5 (t = 0.15 s, mid-run) and step 10 (the end). Never regenerate
+//! them: they stand for files users already have.
+
+mod common;
+
+use common::*;
+use spate_checkpoint::{load_path, Expect, MAGIC};
+use spate_sph::State;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Ids from here on are daughters of a split or merged particles (`refine.rs`).
+const NEW_ID_BASE: u64 = 1 << 40;
+
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/state-format-2")
+}
+
+fn expect() -> Expect {
+    let path = fixture().join("scene.json");
+    let s = spate_scene::Scene::from_path(&path).expect("scene");
+    let hash = spate_scene::scene_hash(&s, &fixture()).expect("hash");
+    let tag = match s.build(&fixture()).expect("build") {
+        spate_scene::Simulation::D2(r) => r.solver.model().tag(2),
+        spate_scene::Simulation::D1(_) => panic!("the fixture is 2-D"),
+    };
+    Expect::new(hash, tag)
+}
+
+/// The format version in a checkpoint's header (the `u32` after the magic).
+fn format_version(path: &Path) -> u32 {
+    let bytes = std::fs::read(path).expect("read checkpoint");
+    assert_eq!(
+        bytes[..MAGIC.len()],
+        MAGIC,
+        "{} is not a checkpoint",
+        path.display()
+    );
+    let v = &bytes[MAGIC.len()..MAGIC.len() + 4];
+    u32::from_le_bytes([v[0], v[1], v[2], v[3]])
+}
+
+#[test]
+fn a_format_2_checkpoint_with_split_and_merged_particles_loads_and_resumes_to_the_same_bits() {
+    let expect = expect();
+    let mid_path = fixture().join("ckpt-000000000005.spck");
+    let end_path = fixture().join("ckpt-000000000010.spck");
+    assert_eq!(format_version(&mid_path), 2);
+    let mid: State<2> = load_path(&mid_path, &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+    assert_eq!(mid.step, 5);
+    // what format 2 added is there: the ledger and particles born of splits and merges
+    let log = mid.refinement.as_ref().expect("the refinement ledger");
+    assert!(log.splits > 0 && log.merges > 0, "{log:?}");
+    let born = mid.fluid.id.iter().filter(|&&id| id >= NEW_ID_BASE).count();
+    assert!(
+        born > 0,
+        "no split or merged particle in the mid-run checkpoint"
+    );
+    let want: State<2> = load_path(&end_path, &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+    assert_eq!(want.step, 10);
+
+    // resume the mid-run checkpoint with this build's worker
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("run");
+    std::fs::create_dir_all(dir.join("checkpoints")).expect("mkdir");
+    std::fs::copy(&mid_path, dir.join("checkpoints/ckpt-000000000005.spck")).expect("copy");
+    // the frames the run had written: the resume cuts back those after the checkpoint and
+    // writes them again, byte for byte
+    std::fs::create_dir_all(dir.join("output")).expect("mkdir");
+    let frames = fixture().join("output");
+    for e in std::fs::read_dir(&frames)
+        .expect("fixture frames")
+        .flatten()
+    {
+        std::fs::copy(e.path(), dir.join("output").join(e.file_name())).expect("copy frame");
+    }
+    let mut c = Command::new(worker());
+    c.arg("--scene")
+        .arg(fixture().join("scene.json"))
+        .arg("--dir")
+        .arg(&dir)
+        .args(["-q", "--restart", "1"]);
+    let (status, stderr) = output(c);
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    // it resumed from the fixture's checkpoint (a fresh start would end the same)
+    let start = log_events(&dir.join("log.jsonl"))
+        .into_iter()
+        .find(|e| e["event"] == "start")
+        .expect("a start event");
+    assert_eq!(start["step"], 5, "{start}");
+    assert!(
+        start["resumed_from"]
+            .as_str()
+            .is_some_and(|f| f.ends_with("ckpt-000000000005.spck")),
+        "{start}"
+    );
+    let last = newest_checkpoint(&dir).expect("a final checkpoint");
+    let got: State<2> = load_path(&last, &expect)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .value;
+    assert_eq!(got.step, 10);
+    for e in std::fs::read_dir(&frames)
+        .expect("fixture frames")
+        .flatten()
+    {
+        let name = e.file_name();
+        let new = std::fs::read(dir.join("output").join(&name)).expect("resumed frame");
+        let old = std::fs::read(e.path()).expect("fixture frame");
+        assert!(
+            new == old,
+            "{name:?} differs from the one the fixture's run wrote"
+        );
+    }
+    assert!(
+        got == want,
+        "the resumed run must end exactly where the fixture's run ended (time {} vs {}, {} vs {} particles)",
+        got.time,
+        want.time,
+        got.fluid.len(),
+        want.fluid.len()
+    );
+}

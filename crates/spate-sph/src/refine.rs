@@ -574,8 +574,10 @@ const REACH_MARGIN: f64 = 1.25;
 /// Scatter-form depth solve (SCHEME.md §3.6) from the predicted densities `rho_start`:
 /// `ρ_i = m_i W(0,h_i) + Σ_j m_j W(r_ij, h_j) + ghosts(h_i) + buffer(h_i)`, iterated as a
 /// global Jacobi fixed point (all ρ, then all h) until `max |ρ^k − S|/ρ^k < tol` or the
-/// iteration cap. Returns the final lists, the number of passes and the number of particles
-/// whose last residual was above the tolerance.
+/// iteration cap. After the first pass only the particles whose own residual or a list
+/// neighbour's was above the tolerance are iterated (the reference skips such converged
+/// cells). Returns the final lists, the number of passes and the number of particles whose
+/// last residual was above the tolerance.
 #[allow(clippy::too_many_arguments)]
 pub fn scatter_density<const D: usize>(
     f: &mut Fluid<D>,
@@ -596,6 +598,10 @@ pub fn scatter_density<const D: usize>(
     let mut lists = lists;
     let mut passes = 0;
     let mut not_converged = 0;
+    // particles still iterated: as in the reference (`loop_2D.f`, which skips cells whose
+    // particles and neighbouring cells' particles have converged), a particle whose own
+    // residual and every list neighbour's were below the tolerance keeps its ρ and h
+    let mut active = vec![true; n];
     while passes <= max_iterations {
         passes += 1;
         if !lists.as_ref().is_some_and(|l| l.valid_for(&f.x, &h)) {
@@ -604,10 +610,13 @@ pub fn scatter_density<const D: usize>(
         }
         let l = lists.as_ref().expect("built above");
         let fr = &*f;
-        let (hr, rr) = (&h, &rho);
+        let (hr, rr, act) = (&h, &rho, &active);
         let sums: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| {
+                if !act[i] {
+                    return rr[i];
+                }
                 let xi = fr.x[i];
                 let hi = hr[i];
                 let mut s = fr.mass[i] * w0::<D>(hi);
@@ -633,10 +642,15 @@ pub fn scatter_density<const D: usize>(
                 s
             })
             .collect();
-        not_converged = (0..n)
+        let converged: Vec<bool> = (0..n)
             .into_par_iter()
-            .filter(|&i| (rr[i] - sums[i]).abs() >= tol * rr[i])
-            .count() as u32;
+            .map(|i| (rr[i] - sums[i]).abs() < tol * rr[i])
+            .collect();
+        not_converged = converged.iter().filter(|c| !**c).count() as u32;
+        active = (0..n)
+            .into_par_iter()
+            .map(|i| !(converged[i] && l.of(i).iter().all(|&j| converged[j as usize])))
+            .collect();
         rho = sums;
         h = (0..n)
             .into_par_iter()

@@ -38,7 +38,7 @@ use crate::kernel::{h_pow, sigma, w, w0};
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
 use crate::state::{Fluid, State, Vector};
-use crate::walls::Walls;
+use crate::walls::{WallShape, Walls};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -293,11 +293,18 @@ pub struct Family<const D: usize> {
 /// Split every particle that exceeds its cell's area limit; daughters are appended in
 /// mother-index order and `rho_pred` (the predicted densities) grows with them. Returns the
 /// families made, or the budget error (then the state is unchanged).
+///
+/// A particle whose daughters would stand closer to a wall than `η h` (a vertex path
+/// `x → x + 2·η h·o` crosses one of `walls`) is not split. The reference splits it and puts
+/// daughters behind or on the wall; here such daughters were pushed onto the wall line by
+/// the drift check, piled up there and cut the wall-limited time step to ~1e-5 s on the Parma
+/// case.
 pub fn split<const D: usize>(
     r: &Refinement,
     rho_w: f64,
     st: &mut State<D>,
     rho_pred: &mut Vec<f64>,
+    walls: &[WallShape],
 ) -> Result<Vec<Family<D>>, BudgetExceeded> {
     let Some(sp) = r.split.as_ref() else {
         return Ok(Vec::new());
@@ -315,10 +322,17 @@ pub fn split<const D: usize>(
             if rho / rho_w <= sp.min_depth || f.mass[i] * lv < sp.min_mass {
                 return false;
             }
-            match r.ratio_at(&sp.limits, &f.x[i]) {
+            let wants = match r.ratio_at(&sp.limits, &f.x[i]) {
                 Some(ratio) => f.mass[i] / rho > ratio * a_ref,
                 None => false,
-            }
+            };
+            wants
+                && !vertex_offsets::<D>(&f.v[i])[..vertex_count::<D>()]
+                    .iter()
+                    .any(|o| {
+                        let reach = *o * (WALL_CLEARANCE * sp.eta * f.h[i]);
+                        crate::walls::crosses_any(walls, &f.x[i], &(f.x[i] + reach))
+                    })
         })
         .collect();
     if mothers.is_empty() {
@@ -567,6 +581,10 @@ fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
         h0 * (rho0 / rho).sqrt()
     }
 }
+
+/// A mother is split only if each daughter would stand at least `(WALL_CLEARANCE − 1)·η h`
+/// in front of every wall (see [`split`]).
+const WALL_CLEARANCE: f64 = 2.0;
 
 /// Margin on `h` kept in the neighbour lists of the scatter solve.
 const REACH_MARGIN: f64 = 1.25;

@@ -1251,7 +1251,7 @@ fn refine_particles<const D: usize>(
     st: &mut State<D>,
     rho_pred: &mut Vec<f64>,
 ) -> Result<(Vec<crate::refine::Family<D>>, u32, u32), crate::refine::BudgetExceeded> {
-    let mut families = crate::refine::split(rf, p.rho_w, st, rho_pred)?;
+    let mut families = crate::refine::split(rf, p.rho_w, st, rho_pred, &p.wall_shapes)?;
     let splits = families.len() as u32;
     let mut busy = vec![false; st.fluid.len()];
     for fam in &families {

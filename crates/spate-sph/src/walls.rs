@@ -274,6 +274,11 @@ fn crossing<const D: usize>(
     }
 }
 
+/// Whether the straight path `from → to` crosses any of `shapes` from its water side.
+pub fn crosses_any<const D: usize>(shapes: &[WallShape], from: &Vector<D>, to: &Vector<D>) -> bool {
+    shapes.iter().any(|s| crossing(s, from, to).is_some())
+}
+
 /// Keep a drift from carrying a particle through a wall. If the straight path from `from`
 /// (the position before the drift) to `*x` crosses a wall from its water side, the rest of
 /// the path is mirrored in the wall at the crossing and the velocity component into that wall

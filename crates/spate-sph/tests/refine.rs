@@ -68,7 +68,7 @@ fn a_split_makes_a_hexagon_with_exact_mass() {
     let mut st = one_particle_state(v);
     let mut rho_pred = vec![101.0];
     let r = refinement_everywhere();
-    let fams = split(&r, 1000.0, &mut st, &mut rho_pred).expect("within budget");
+    let fams = split(&r, 1000.0, &mut st, &mut rho_pred, &[]).expect("within budget");
     let f = &st.fluid;
     assert_eq!(fams.len(), 1);
     assert_eq!(fams[0].members, (0..7).collect::<Vec<_>>());
@@ -100,7 +100,7 @@ fn a_split_makes_a_hexagon_with_exact_mass() {
     // of 10 and is refused as a whole
     let mut small = refinement_everywhere();
     small.max_particles = 10;
-    let e = split(&small, 1000.0, &mut st, &mut rho_pred).expect_err("over budget");
+    let e = split(&small, 1000.0, &mut st, &mut rho_pred, &[]).expect_err("over budget");
     assert_eq!(e.wanted, 49);
     assert_eq!(st.fluid.len(), 7, "state unchanged by a refused split");
 }
@@ -113,7 +113,7 @@ fn the_mass_floor_stops_splitting() {
     if let Some(sp) = r.split.as_mut() {
         sp.min_mass = 0.2; // vertex daughters would weigh 0.137
     }
-    let fams = split(&r, 1000.0, &mut st, &mut rho_pred).expect("ok");
+    let fams = split(&r, 1000.0, &mut st, &mut rho_pred, &[]).expect("ok");
     assert!(fams.is_empty() && st.fluid.len() == 1);
 }
 
@@ -122,7 +122,14 @@ fn the_velocity_correction_conserves_momentum_and_equalises_discharge() {
     let v = Vector::<2>::new(1.0, 0.5);
     let mut st = one_particle_state(v);
     let mut rho_pred = vec![100.0];
-    let fams = split(&refinement_everywhere(), 1000.0, &mut st, &mut rho_pred).expect("ok");
+    let fams = split(
+        &refinement_everywhere(),
+        1000.0,
+        &mut st,
+        &mut rho_pred,
+        &[],
+    )
+    .expect("ok");
     // the density solve gives the members different depths
     for (k, rho) in st.fluid.rho.iter_mut().enumerate() {
         *rho = 100.0 + 7.0 * k as f64;
@@ -200,4 +207,39 @@ fn merged_h_matches_the_kernel_for_coincident_particles() {
     let s = 2.0 * m * w::<2>(0.25 * h, h);
     let hm = merged_h::<2>(2.0 * m, s);
     assert!(hm > 1.0 * h && hm < 1.2 * h, "h_M/h = {}", hm / h);
+}
+
+#[test]
+fn a_particle_whose_daughters_would_reach_a_wall_is_not_split() {
+    use spate_sph::walls::WallShape;
+    // one particle at the origin with h = 0.12, moving along x: its hexagon has vertices
+    // η h = 0.048 away at 0°, ±60°, ±120° and 180°, so the lowest at y = −0.042; doubled
+    // (the clearance) −0.083
+    let wall_at = |y: f64| WallShape::Segment {
+        start: [-1.0, y],
+        end: [1.0, y],
+        normal: [0.0, 1.0],
+    };
+    let r = refinement_everywhere();
+    for (y, split_expected) in [(-0.03, false), (-0.08, false), (-0.2, true)] {
+        let mut st = one_particle_state(Vector::<2>::new(1.0, 0.0));
+        let mut rho_pred = vec![101.0];
+        let fams = split(&r, 1000.0, &mut st, &mut rho_pred, &[wall_at(y)]).expect("ok");
+        assert_eq!(
+            !fams.is_empty(),
+            split_expected,
+            "wall {} below the particle",
+            -y
+        );
+        let lowest = st
+            .fluid
+            .x
+            .iter()
+            .map(|x| x[1])
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            lowest > y,
+            "a daughter at y = {lowest} behind the wall at {y}"
+        );
+    }
 }

@@ -311,7 +311,7 @@ fn split_merge_run_is_thread_count_independent() {
 /// time, exact mass, no particle across a wall, the deepest particle (spikes), NR failures,
 /// and the pairing monitor.
 #[test]
-#[ignore = "not in CI yet: the Parma dam break with splitting to 5.01 s did not finish in 53 min (14 CPU-min, one thread); run by hand"]
+#[ignore = "not in CI yet: the Parma dam break with splitting to 5.01 s does not finish: from t ≈ 0.95 s the time step falls to 4e-5–3e-4 s (particles pressed onto the side walls, a 2.8 m depth spike at a wall; t = 1.39 s after 4.8 min on 2 threads, 2026-12-18); run by hand"]
 fn by_hand_parma_with_splitting() {
     let s = scene("parma-dam-break-2d-split");
     let mut run = build2(&s);

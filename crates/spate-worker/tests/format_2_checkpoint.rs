@@ -14,7 +14,6 @@ use common::*;
 use spate_checkpoint::{load_path, Expect, MAGIC};
 use spate_sph::State;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 /// Ids from here on are daughters of a split or merged particles (`refine.rs`).
 const NEW_ID_BASE: u64 = 1 << 40;
@@ -70,58 +69,12 @@ fn a_format_2_checkpoint_with_split_and_merged_particles_loads_and_resumes_to_th
         .value;
     assert_eq!(want.step, 10);
 
-    // resume the mid-run checkpoint with this build's worker
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let dir = tmp.path().join("run");
-    std::fs::create_dir_all(dir.join("checkpoints")).expect("mkdir");
-    std::fs::copy(&mid_path, dir.join("checkpoints/ckpt-000000000005.spck")).expect("copy");
-    // the frames the run had written: the resume cuts back those after the checkpoint and
-    // writes them again, byte for byte
-    std::fs::create_dir_all(dir.join("output")).expect("mkdir");
-    let frames = fixture().join("output");
-    for e in std::fs::read_dir(&frames)
-        .expect("fixture frames")
-        .flatten()
-    {
-        std::fs::copy(e.path(), dir.join("output").join(e.file_name())).expect("copy frame");
-    }
-    let mut c = Command::new(worker());
-    c.arg("--scene")
-        .arg(fixture().join("scene.json"))
-        .arg("--dir")
-        .arg(&dir)
-        .args(["-q", "--restart", "1"]);
-    let (status, stderr) = output(c);
-    assert_eq!(status.code(), Some(0), "{stderr}");
-    // it resumed from the fixture's checkpoint (a fresh start would end the same)
-    let start = log_events(&dir.join("log.jsonl"))
-        .into_iter()
-        .find(|e| e["event"] == "start")
-        .expect("a start event");
-    assert_eq!(start["step"], 5, "{start}");
-    assert!(
-        start["resumed_from"]
-            .as_str()
-            .is_some_and(|f| f.ends_with("ckpt-000000000005.spck")),
-        "{start}"
-    );
-    let last = newest_checkpoint(&dir).expect("a final checkpoint");
+    // resume the mid-run checkpoint with this build's worker, beside the frames already written
+    let (_tmp, last) = resume_fixture(&fixture(), "ckpt-000000000005.spck", 5);
     let got: State<2> = load_path(&last, &expect)
         .unwrap_or_else(|e| panic!("{e}"))
         .value;
     assert_eq!(got.step, 10);
-    for e in std::fs::read_dir(&frames)
-        .expect("fixture frames")
-        .flatten()
-    {
-        let name = e.file_name();
-        let new = std::fs::read(dir.join("output").join(&name)).expect("resumed frame");
-        let old = std::fs::read(e.path()).expect("fixture frame");
-        assert!(
-            new == old,
-            "{name:?} differs from the one the fixture's run wrote"
-        );
-    }
     assert!(
         got == want,
         "the resumed run must end exactly where the fixture's run ended (time {} vs {}, {} vs {} particles)",

@@ -13,7 +13,6 @@ use common::*;
 use spate_checkpoint::{load_path, Expect};
 use spate_sph::State;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/state-0.1.0")
@@ -45,59 +44,12 @@ fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
         .unwrap_or_else(|e| panic!("{e}"))
         .value;
 
-    // resume the mid-run checkpoint with this build's worker
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let dir = tmp.path().join("run");
-    std::fs::create_dir_all(dir.join("checkpoints")).expect("mkdir");
-    std::fs::copy(
-        fixture().join("ckpt-000000000036.spck"),
-        dir.join("checkpoints/ckpt-000000000036.spck"),
-    )
-    .expect("copy");
-    // the frames 0.1.0 had written: the resume cuts back those after the checkpoint and
-    // writes them again, byte for byte
-    std::fs::create_dir_all(dir.join("output")).expect("mkdir");
-    let frames = fixture().join("output");
-    for e in std::fs::read_dir(&frames)
-        .expect("fixture frames")
-        .flatten()
-    {
-        std::fs::copy(e.path(), dir.join("output").join(e.file_name())).expect("copy frame");
-    }
-    let mut c = Command::new(worker());
-    c.arg("--scene")
-        .arg(fixture().join("scene.json"))
-        .arg("--dir")
-        .arg(&dir)
-        .args(["-q", "--restart", "1"]);
-    let (status, stderr) = output(c);
-    assert_eq!(status.code(), Some(0), "{stderr}");
-    // it resumed from the 0.1.0 checkpoint (a fresh start would end the same)
-    let start = log_events(&dir.join("log.jsonl"))
-        .into_iter()
-        .find(|e| e["event"] == "start")
-        .expect("a start event");
-    assert_eq!(start["step"], 36, "{start}");
-    assert!(
-        start["resumed_from"]
-            .as_str()
-            .is_some_and(|f| f.ends_with("ckpt-000000000036.spck")),
-        "{start}"
-    );
-    let last = newest_checkpoint(&dir).expect("a final checkpoint");
+    // resume the mid-run checkpoint with this build's worker, beside the frames already written
+    let (_tmp, last) = resume_fixture(&fixture(), "ckpt-000000000036.spck", 36);
     let got: State<1> = load_path(&last, &expect)
         .unwrap_or_else(|e| panic!("{e}"))
         .value;
     assert_eq!(got.step, 71);
-    for e in std::fs::read_dir(&frames)
-        .expect("fixture frames")
-        .flatten()
-    {
-        let name = e.file_name();
-        let new = std::fs::read(dir.join("output").join(&name)).expect("resumed frame");
-        let old = std::fs::read(e.path()).expect("fixture frame");
-        assert!(new == old, "{name:?} differs from the one 0.1.0 wrote");
-    }
     assert!(
         got == want,
         "the resumed run must end exactly where 0.1.0 ended (time {} vs {})",

@@ -329,3 +329,55 @@ pub fn checkpoint_time_fraction(log: &Path) -> f64 {
         0.0
     }
 }
+
+/// Resumes the checkpoint `fixture/ckpt` (written by an earlier version, step `step`) with
+/// this build's worker in a fresh run folder, beside the frames the earlier run had written
+/// (`fixture/output`). Checks that the run resumed from that checkpoint (its start event: a
+/// fresh start would end the same) and that every frame was written again byte for byte.
+/// Returns the folder (kept alive by the `TempDir`) and the newest checkpoint path.
+pub fn resume_fixture(fixture: &Path, ckpt: &str, step: u64) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("run");
+    std::fs::create_dir_all(dir.join("checkpoints")).expect("mkdir");
+    std::fs::copy(fixture.join(ckpt), dir.join("checkpoints").join(ckpt)).expect("copy");
+    // the resume cuts back the frames after the checkpoint and writes them again
+    std::fs::create_dir_all(dir.join("output")).expect("mkdir");
+    let frames = fixture.join("output");
+    let names: Vec<_> = std::fs::read_dir(&frames)
+        .expect("fixture frames")
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    for name in &names {
+        std::fs::copy(frames.join(name), dir.join("output").join(name)).expect("copy frame");
+    }
+    let mut c = Command::new(worker());
+    c.arg("--scene")
+        .arg(fixture.join("scene.json"))
+        .arg("--dir")
+        .arg(&dir)
+        .args(["-q", "--restart", "1"]);
+    let (status, stderr) = output(c);
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let start = log_events(&dir.join("log.jsonl"))
+        .into_iter()
+        .find(|e| e["event"] == "start")
+        .expect("a start event");
+    assert_eq!(start["step"], step, "{start}");
+    assert!(
+        start["resumed_from"]
+            .as_str()
+            .is_some_and(|f| f.ends_with(ckpt)),
+        "{start}"
+    );
+    for name in &names {
+        let new = std::fs::read(dir.join("output").join(name)).expect("resumed frame");
+        let old = std::fs::read(frames.join(name)).expect("fixture frame");
+        assert!(
+            new == old,
+            "{name:?} differs from the one the fixture's run wrote"
+        );
+    }
+    let last = newest_checkpoint(&dir).expect("a final checkpoint");
+    (tmp, last)
+}

@@ -77,19 +77,11 @@ impl<const D: usize> CellGrid<D> {
         } else {
             valid(coarse)
         };
-        let mut dims = [1usize; D];
-        loop {
-            let mut total = 1usize;
-            for d in 0..D {
-                let n = ((hi[d] - lo[d]) / cell).floor() as usize + 1;
-                dims[d] = n;
-                total = total.saturating_mul(n);
-            }
-            if total <= max_cells {
-                break;
-            }
+        while count(cell) > max_cells {
             cell *= 1.5;
         }
+        let dims: [usize; D] =
+            std::array::from_fn(|d| ((hi[d] - lo[d]) / cell).floor() as usize + 1);
         let ncell: usize = dims.iter().product();
         let cell_of: Vec<u32> = x
             .par_iter()

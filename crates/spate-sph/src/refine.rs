@@ -37,6 +37,7 @@
 use crate::kernel::{h_pow, sigma, w, w0};
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
+use crate::solver::h_of_rho;
 use crate::state::{Fluid, State, Vector};
 use crate::walls::{WallShape, Walls};
 use rayon::prelude::*;
@@ -572,16 +573,6 @@ pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize, coef: f64) -> f64
     f.rho0[i] * h_pow::<D>(f.h0[i]) / h_pow::<D>(coef)
 }
 
-/// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`.
-#[inline(always)]
-fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
-    if D == 1 {
-        h0 * rho0 / rho
-    } else {
-        h0 * (rho0 / rho).sqrt()
-    }
-}
-
 /// A mother is split only if each daughter would stand at least `(WALL_CLEARANCE − 1)·η h`
 /// in front of every wall (see [`split`]).
 const WALL_CLEARANCE: f64 = 2.0;
@@ -665,10 +656,6 @@ pub fn scatter_density<const D: usize>(
             .map(|i| (rr[i] - sums[i]).abs() < tol * rr[i])
             .collect();
         not_converged = converged.iter().filter(|c| !**c).count() as u32;
-        active = (0..n)
-            .into_par_iter()
-            .map(|i| !(converged[i] && l.of(i).iter().all(|&j| converged[j as usize])))
-            .collect();
         rho = sums;
         h = (0..n)
             .into_par_iter()
@@ -677,6 +664,10 @@ pub fn scatter_density<const D: usize>(
         if not_converged == 0 {
             break;
         }
+        active = (0..n)
+            .into_par_iter()
+            .map(|i| !(converged[i] && l.of(i).iter().all(|&j| converged[j as usize])))
+            .collect();
     }
     f.rho.copy_from_slice(&rho);
     f.h = h;

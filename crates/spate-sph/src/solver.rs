@@ -385,9 +385,9 @@ fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
 pub const DENSITY_RATIO_MAX: f64 = 100.0;
 
 /// Smoothing length from density by `h = h0 (ρ0/ρ)^(1/D)`, with `ρ/ρ0` at most
-/// [`DENSITY_RATIO_MAX`].
+/// [`DENSITY_RATIO_MAX`] (the gather and the scatter depth solves both use it).
 #[inline(always)]
-fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
+pub(crate) fn h_of_rho<const D: usize>(h0: f64, rho0: f64, rho: f64) -> f64 {
     // the unfloored expressions keep their association (the same bits as before the floor)
     let floored = h_floored(rho0, rho);
     match (D, floored) {

@@ -272,6 +272,8 @@ impl Control {
         }
     }
 
+    /// The read end of the stop signals' self-pipe, for [`Control::wait_for_signal`]
+    /// (`None` without signal handlers).
     pub(crate) fn wake_pipe(&self) -> Option<Arc<UnixStream>> {
         self.wake.clone()
     }

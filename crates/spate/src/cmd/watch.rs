@@ -138,7 +138,7 @@ pub fn run(store: &Store, a: WatchArgs) -> Result<ExitCode, CliError> {
                 short_f(seen.end_time)
             );
             if let Some(c) = seen.counts {
-                msg.push_str(&format!(", {},", c.describe()));
+                msg.push_str(&format!(", {}", c.describe()));
             }
             if let Some(e) = seen.eta_s.filter(|e| e.is_finite() && *e >= 0.0) {
                 msg.push_str(&format!(" eta {}", format_duration(e as u64)));

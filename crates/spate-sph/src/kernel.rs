@@ -27,8 +27,13 @@ pub fn h_pow<const D: usize>(h: f64) -> f64 {
 /// Kernel value `W(r, h)`; zero for `r ≥ 2h`.
 #[inline(always)]
 pub fn w<const D: usize>(r: f64, h: f64) -> f64 {
-    let q = r / h;
-    let s = sigma::<D>() / h_pow::<D>(h);
+    w_scaled(r / h, sigma::<D>() / h_pow::<D>(h))
+}
+
+/// Kernel value from `q = r/h` and the scale `s = σ_D/h^D`: the same operations as [`w`],
+/// for sweeps that keep `s` per particle (the bed's bottom particles).
+#[inline(always)]
+pub fn w_scaled(q: f64, s: f64) -> f64 {
     if q < 1.0 {
         s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
     } else if q < 2.0 {
@@ -42,8 +47,13 @@ pub fn w<const D: usize>(r: f64, h: f64) -> f64 {
 /// Radial derivative `∂W/∂r (r, h)` (non-positive); zero for `r ≥ 2h`.
 #[inline(always)]
 pub fn dw_dr<const D: usize>(r: f64, h: f64) -> f64 {
-    let q = r / h;
-    let s = sigma::<D>() / (h_pow::<D>(h) * h);
+    dw_dr_scaled(r / h, sigma::<D>() / (h_pow::<D>(h) * h))
+}
+
+/// Radial derivative from `q = r/h` and the scale `s = σ_D/(h^D h)`: the same operations as
+/// [`dw_dr`], for sweeps that keep `s` per particle.
+#[inline(always)]
+pub fn dw_dr_scaled(q: f64, s: f64) -> f64 {
     if q < 1.0 {
         s * (-3.0 * q + 2.25 * q * q)
     } else if q < 2.0 {

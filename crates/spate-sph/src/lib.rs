@@ -14,6 +14,7 @@
 //! thread count and across checkpoint/resume.
 
 pub mod balance;
+mod bed;
 pub mod kernel;
 pub mod model;
 pub mod neighbours;

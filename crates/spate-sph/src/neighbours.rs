@@ -110,6 +110,12 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
+    /// Every point's index, sorted by cell and by index within a cell: the order in which
+    /// [`CellGrid::for_each_candidate`] visits any subset of them.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
     /// The cell side actually used (may exceed the requested one to bound the cell count).
     pub fn cell(&self) -> f64 {
         self.cell

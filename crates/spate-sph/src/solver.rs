@@ -1,6 +1,6 @@
 //! The run-time solver: one step for every model; only its pair sweeps are monomorphised, per stabilisation and MUSCL, and picked once.
 
-use crate::kernel::{dw_dr, w, w0, Scaled};
+use crate::kernel::{w, w0, Scaled};
 use crate::model::{
     two_shock_depth, ArtificialViscosity, LaxFriedrichs, ModelChoice, StabilisationTerm,
     TwoShockRiemann,
@@ -134,10 +134,9 @@ pub struct StepReport {
 struct Scratch<const D: usize> {
     /// Neighbour lists for the current positions (valid for the current `h`).
     lists: Option<NeighbourLists>,
-    /// Grid over the bottom particles (fixed for the run).
-    bed_grid: Option<CellGrid<D>>,
-    /// Largest bottom-particle smoothing length.
-    bed_h_max: f64,
+    /// The bottom particles laid out for the bed sweep, with their grid and the fluid
+    /// particles' bed stencils (the bed is fixed for the run).
+    bed: Option<crate::bed::BedSampler<D>>,
     /// Grid over the virtual wall particles (fixed for the run).
     wall_grid: Option<CellGrid<D>>,
     /// Grid over the buffer particles of open boundaries (rebuilt whenever they move).
@@ -238,21 +237,14 @@ impl<const D: usize> Solver<D> {
             let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
             CellGrid::build(&w.x, 2.0 * h0_max)
         });
-        let (bed_grid, bed_h_max) = match &state.bottom {
-            Some(b) => {
-                let hmax = b.h.iter().cloned().fold(0.0, f64::max);
-                (Some(CellGrid::build(&b.x, hmax)), hmax)
-            }
-            None => (None, 0.0),
-        };
+        let bed = state.bottom.as_ref().map(crate::bed::BedSampler::new);
         Solver {
             params,
             model,
             loops,
             scratch: Scratch {
                 lists: None,
-                bed_grid,
-                bed_h_max,
+                bed,
                 wall_grid,
                 open_grid: None,
                 mass_balance: None,
@@ -1585,62 +1577,11 @@ pub(crate) fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
 
 /// Shepard bed elevation, Manning n, corrected bed gradient and Hessian at every fluid
 /// particle (SCHEME.md §5.2). Returns the particles no bottom particle reaches.
-fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<usize> {
-    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed_grid.as_ref()) else {
+fn interpolate_bed<const D: usize>(sc: &mut Scratch<D>, st: &mut State<D>) -> Vec<usize> {
+    let (Some(_), Some(bed)) = (st.bottom.as_ref(), sc.bed.as_mut()) else {
         return Vec::new();
     };
-    let f = &st.fluid;
-    let reach = 2.0 * sc.bed_h_max;
-    let dplus2 = (D + 2) as f64;
-    type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
-    let res: Vec<Option<(f64, f64, Vector<D>, Matrix<D>)>> = (0..f.len())
-        .into_par_iter()
-        .with_min_len(PAR_GRAIN)
-        .map_init(Vec::<Hit<D>>::new, |hits, i| {
-            hits.clear();
-            let xi = f.x[i];
-            let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
-            let mut m = Matrix::<D>::zeros();
-            // one pass over the candidates; the second (gradient, Hessian) reuses the hits
-            grid.for_each_candidate(&xi, reach, |k| {
-                let rv = xi - bot.x[k];
-                let r2 = rv.norm_squared();
-                let hk = bot.h[k];
-                if r2 < 4.0 * hk * hk {
-                    let r = r2.sqrt();
-                    let vw = bot.area[k] * w::<D>(r, hk);
-                    s0 += vw;
-                    sb += bot.elevation[k] * vw;
-                    sn += bot.manning[k] * vw;
-                    if r2 >= COINCIDENT {
-                        let slope = dw_dr::<D>(r, hk);
-                        let grad = rv * (bot.area[k] * slope / r);
-                        m += grad * (-rv).transpose();
-                        hits.push((k as u32, rv, r2, slope / r));
-                    }
-                }
-            });
-            if s0 <= 0.0 {
-                return None;
-            }
-            let b = sb / s0;
-            let l = correction(&m).unwrap_or_else(Matrix::<D>::identity);
-            let mut gb = Vector::<D>::zeros();
-            let mut hess = Matrix::<D>::zeros();
-            for &(k, rv, r2, slope_over_r) in hits.iter() {
-                let k = k as usize;
-                let hk = bot.h[k];
-                let lg = l * (rv * slope_over_r);
-                let db = bot.elevation[k] - b;
-                gb += lg * (bot.area[k] * db);
-                let eta2 = 0.01 * hk * hk;
-                let fk = -db * rv.dot(&lg) / (r2 + eta2);
-                hess += (rv * rv.transpose() * (dplus2 / (r2 + eta2)) - Matrix::<D>::identity())
-                    * (bot.area[k] * fk);
-            }
-            Some((b, sn / s0, gb, hess))
-        })
-        .collect();
+    let res = bed.sample(&st.fluid.x);
     let mut lost = Vec::new();
     let fl = &mut st.fluid;
     let n = fl.len();
@@ -1650,11 +1591,11 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
     fl.bed_hess.resize(n, Matrix::<D>::zeros());
     for (i, r) in res.into_iter().enumerate() {
         match r {
-            Some((b, nm, gb, hs)) => {
-                fl.bed[i] = b;
-                fl.manning[i] = nm;
-                fl.bed_grad[i] = gb;
-                fl.bed_hess[i] = hs;
+            Some(b) => {
+                fl.bed[i] = b.elevation;
+                fl.manning[i] = b.manning;
+                fl.bed_grad[i] = b.gradient;
+                fl.bed_hess[i] = b.hessian;
             }
             None => lost.push(i),
         }
@@ -1670,7 +1611,7 @@ fn interpolate_bed<const D: usize>(sc: &Scratch<D>, st: &mut State<D>) -> Vec<us
 /// beyond the water's edge.
 fn wet_bottom<const D: usize>(sc: &Scratch<D>, st: &State<D>) -> Vec<bool> {
     use std::sync::atomic::{AtomicBool, Ordering};
-    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed_grid.as_ref()) else {
+    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed.as_ref().map(|b| b.grid())) else {
         return Vec::new();
     };
     let wet: Vec<AtomicBool> = (0..bot.len()).map(|_| AtomicBool::new(false)).collect();
@@ -1713,7 +1654,7 @@ fn lowest_dry_bed<const D: usize>(
     x: &Vector<D>,
     h: f64,
 ) -> Option<f64> {
-    let (bot, grid) = (st.bottom.as_ref()?, sc.bed_grid.as_ref()?);
+    let (bot, grid) = (st.bottom.as_ref()?, sc.bed.as_ref()?.grid());
     let reach2 = 4.0 * h * h;
     let mut lowest: Option<f64> = None;
     grid.for_each_candidate(x, 2.0 * h, |k| {

@@ -122,6 +122,39 @@ impl<const D: usize> BedSampler<D> {
         &self.grid
     }
 
+    /// Call `mark(k)` for every bottom particle `k` (an index of [`BottomParticles`]) closer
+    /// than `radius` to `x`, where `x` is fluid particle `i`'s position. Uses `i`'s stencil
+    /// when it is still valid there and covers `radius`, else the grid; a particle may be
+    /// marked more than once, so `mark` must be an idempotent OR.
+    pub(crate) fn for_each_within(
+        &self,
+        i: usize,
+        x: &Vector<D>,
+        radius: f64,
+        mut mark: impl FnMut(usize),
+    ) {
+        let r2max = radius * radius;
+        let stencil = self.stencils.get(i).and_then(|s| {
+            let a = s.anchor?;
+            let valid = (x - a).norm_squared() < self.margin * self.margin;
+            (valid && radius <= self.reach).then_some(s)
+        });
+        match stencil {
+            Some(s) => {
+                for &p in &s.points {
+                    if (x - self.points[p as usize].x).norm_squared() < r2max {
+                        mark(self.grid.order()[p as usize] as usize);
+                    }
+                }
+            }
+            None => self.grid.for_each_candidate(x, radius, |k| {
+                if (x - self.points[self.position_of[k] as usize].x).norm_squared() < r2max {
+                    mark(k);
+                }
+            }),
+        }
+    }
+
     /// The bed at every position of `x`; `None` where no bottom particle reaches.
     pub(crate) fn sample(&mut self, x: &[Vector<D>]) -> Vec<Option<BedSample<D>>> {
         self.stencils.resize_with(x.len(), Stencil::default);
@@ -142,8 +175,7 @@ impl<const D: usize> BedSampler<D> {
                     let radius = (reach + margin) * (1.0 + 1e-9);
                     stencil.points.clear();
                     grid.for_each_candidate(xi, radius, |k| {
-                        if (xi - points[position_of[k] as usize].x).norm_squared()
-                            < radius * radius
+                        if (xi - points[position_of[k] as usize].x).norm_squared() < radius * radius
                         {
                             stencil.points.push(position_of[k]);
                         }

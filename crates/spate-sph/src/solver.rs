@@ -1444,6 +1444,17 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     let walls = wall_parts(sc, st);
     let open = open_parts(sc, st);
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
+    // each particle's volume once, not once per pair (the same division: the same bits)
+    let volume: Vec<f64> = if MUSCL {
+        f.mass
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .zip(f.rho.par_iter().with_min_len(PAR_GRAIN))
+            .map(|(m, rho)| m / rho)
+            .collect()
+    } else {
+        Vec::new()
+    };
     let out: Vec<(f64, Grads<D>)> = (0..f.len())
         .into_par_iter()
         .with_min_len(PAR_GRAIN)
@@ -1465,7 +1476,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     let dw = k.slope(r);
                     alpha -= f.mass[j] * r * dw;
                     if MUSCL && r * r >= COINCIDENT {
-                        let vj = f.mass[j] / f.rho[j];
+                        let vj = volume[j];
                         let grad = rv * (dw / r);
                         m += (grad * vj) * (-rv).transpose();
                         let dv = f.v[j] - f.v[i];
@@ -1624,10 +1635,15 @@ fn wet_bottom<const D: usize>(sc: &Scratch<D>, st: &State<D>) -> Vec<bool> {
         });
     };
     let f = &st.fluid;
+    let sampler = sc.bed.as_ref().expect("a bed grid comes with its sampler");
     (0..f.len())
         .into_par_iter()
         .with_min_len(PAR_GRAIN)
-        .for_each(|i| mark(&f.x[i], f.h[i]));
+        .for_each(|i| {
+            sampler.for_each_within(i, &f.x[i], f.h[i], |k| {
+                wet[k].store(true, Ordering::Relaxed);
+            });
+        });
     let h_max = f.h.iter().cloned().fold(0.0, f64::max);
     if let Some(ob) = st.open.as_ref() {
         ob.buffer

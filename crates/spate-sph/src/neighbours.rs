@@ -431,9 +431,13 @@ impl NeighbourLists {
     }
 
     /// Whether the lists still hold every pair with `r < 2·max(h_i, h_j)` for the particles
-    /// now at `x` with smoothing lengths `h`: true when `h_k + d_max ≤ reach_k` for every
-    /// particle, `d_max` being the largest displacement since the build (then
-    /// `r_build ≤ r + 2·d_max < 2·max(reach_i, reach_j)`).
+    /// now at `x` with smoothing lengths `h`: true when `h_k + (d_k + d_max)/2 ≤ reach_k` for
+    /// every particle, `d_k` being its displacement since the build and `d_max` the largest.
+    /// A pair missing from the lists had `r_build ≥ 2·reach_k` for the one of the two with the
+    /// larger `h` now (`k`), and `r ≥ r_build − d_i − d_j ≥ 2·reach_k − d_k − d_max ≥ 2·h_k`:
+    /// it is still outside both supports. A particle that has barely moved needs only half the
+    /// margin of the fastest one, so a fast front no longer invalidates the lists of a still
+    /// reservoir on its own.
     ///
     /// Every sum over a row tests the exact kernel support, so any valid lists give the same
     /// bits as freshly built ones: reusing them is invisible in the results.
@@ -441,7 +445,7 @@ impl NeighbourLists {
         if x.len() != self.reach.len() || h.len() != x.len() || self.anchor.len() != D * x.len() {
             return false;
         }
-        let dmax = x
+        let moved: Vec<f64> = x
             .par_iter()
             .with_min_len(PAR_GRAIN)
             .enumerate()
@@ -451,14 +455,19 @@ impl NeighbourLists {
                     let e = p[c] - self.anchor[i * D + c];
                     d2 += e * e;
                 }
-                d2
+                d2.sqrt()
             })
-            .reduce(|| 0.0, f64::max)
-            .sqrt();
+            .collect();
+        let dmax = moved
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .cloned()
+            .reduce(|| 0.0, f64::max);
         h.par_iter()
             .with_min_len(PAR_GRAIN)
             .zip(&self.reach)
-            .all(|(a, b)| a + dmax <= *b)
+            .zip(&moved)
+            .all(|((h, reach), d)| h + 0.5 * (d + dmax) <= *reach)
     }
 
     /// Total number of stored pairs (diagnostics).
@@ -531,5 +540,63 @@ mod tests {
         let lists = NeighbourLists::build(&x, &reach);
         assert_eq!(lists.of(0), &[1, 2]);
         assert_eq!(lists.of(50), &[48, 49, 51, 52]);
+    }
+
+    /// Lists called valid after particles moved (some far, most little) and `h` changed must
+    /// hold every pair within `2·max(h_i, h_j)`; and the per-particle test must accept more
+    /// than the global one would (a still lattice beside one fast particle).
+    #[test]
+    fn valid_lists_hold_every_pair_after_uneven_moves() {
+        let mut x = Vec::new();
+        for i in 0..40 {
+            for j in 0..30 {
+                x.push(Vector::<2>::new(i as f64 * 0.1, j as f64 * 0.1));
+            }
+        }
+        let h0 = vec![0.12; x.len()];
+        let reach: Vec<f64> = h0.iter().map(|h| h * 1.25).collect();
+        let lists = NeighbourLists::build(&x, &reach);
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut accepted_beyond_global = 0;
+        for trial in 0..200 {
+            let fast = trial % x.len();
+            let mut y = x.clone();
+            let mut h = h0.clone();
+            for (k, p) in y.iter_mut().enumerate() {
+                let scale = if k == fast {
+                    0.05
+                } else {
+                    0.02 * (trial % 4) as f64 / 3.0
+                };
+                *p += Vector::<2>::new(rnd(), rnd()) * scale;
+                h[k] *= 1.0 + 0.05 * rnd();
+            }
+            if !lists.valid_for(&y, &h) {
+                continue;
+            }
+            let dmax = (0..y.len())
+                .map(|k| (y[k] - x[k]).norm())
+                .fold(0.0, f64::max);
+            if (0..y.len()).any(|k| h[k] + dmax > reach[k]) {
+                accepted_beyond_global += 1;
+            }
+            for i in 0..y.len() {
+                for j in 0..y.len() {
+                    if i != j && (y[i] - y[j]).norm() < 2.0 * h[i].max(h[j]) {
+                        assert!(lists.of(i).contains(&(j as u32)), "trial {trial}: {i}-{j}");
+                    }
+                }
+            }
+        }
+        assert!(
+            accepted_beyond_global > 0,
+            "the per-particle test accepted nothing more"
+        );
     }
 }

@@ -12,7 +12,7 @@
 //! depth at a point is the Shepard interpolation of the particles' depths and 0 where no
 //! particle's support reaches it, so water missing from a part of the channel counts.
 
-mod support;
+use crate::support;
 use spate_exact::{ErrorNorms, Ritter, Stoker};
 use spate_scene::{Bed, BedBalanceSpec, BedBlock, Scene};
 use spate_sph::kernel::w;

@@ -2,7 +2,7 @@
 //! (45° bend, 4.3.4), both without splitting, run to their end times without non-finite
 //! values or leaks; the gate jet and the bend reflection are measured.
 
-mod support;
+use crate::support;
 use support::*;
 
 #[test]

@@ -1,6 +1,6 @@
 //! Same scene, same bits: 1 thread and 2 threads must give bit-identical states.
 
-mod support;
+use crate::support;
 use support::*;
 
 fn bits<const D: usize>(run: &spate_scene::Run<D>) -> Vec<u64> {

@@ -8,7 +8,7 @@
 //! its `open_boundaries`, also builds with the bed, the particles and the initial surface of
 //! the guide.
 
-mod support;
+use crate::support;
 use spate_exact::{depth_errors_1d, Exact1D, HumpFlow, Parabola, G_SPATE};
 use spate_scene::{Run, Scene};
 use std::collections::HashMap;

@@ -3,7 +3,7 @@
 //! scene in jobs/ to the bit, or differs exactly as docs/import.md explains; garbled and
 //! truncated case files are clear errors.
 
-mod support;
+use crate::support;
 
 use serde_json::Value;
 use spate_scene::import::{translate, CaseDimension, CaseInput, ImportError, Imported};

@@ -1,7 +1,7 @@
 //! Still water must stay still: 1-D over a submerged bump, 2-D around a dry island, both in
 //! a bowl so the shorelines are part of the test. Also checks exact mass conservation.
 
-mod support;
+use crate::support;
 use support::*;
 
 /// (largest speed, largest |surface − 0.4| among particles deeper than `deep`, largest speed among them).

@@ -14,7 +14,6 @@
 //! ~34 steps (9.5e-10 m/s at 150 steps, 2.6e-5 m/s at 500): the tier-2 run of 10⁴ steps is
 //! expected to fail on the step until that growth is understood.
 
-mod support;
 use serde_json::json;
 use spate_scene::{Run, Scene, Simulation};
 use std::fmt::Write as _;

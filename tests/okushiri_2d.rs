@@ -14,7 +14,7 @@
 //!   measured gauges), and the scene without its `open_boundaries` builds with the expected
 //!   particle counts.
 
-mod support;
+use crate::support;
 use spate_scene::{Run, Scene};
 use spate_sph::bed_elevation_at;
 use std::path::PathBuf;

@@ -5,7 +5,7 @@
 //! depths to rounding (the particles come in another order, so sums round differently).
 //! The ESRI ASCII grid beside the GeoTIFF gives the same elevations bit for bit.
 
-mod support;
+use crate::support;
 use support::*;
 
 fn sorted_bed(run: &spate_scene::Run<2>) -> Vec<[f64; 6]> {

@@ -1,7 +1,7 @@
 //! The cylindrical dam break on a dry flat bed against an independent fine 1-D radial
 //! finite-volume solution (spate-exact), and its radial symmetry.
 
-mod support;
+use crate::support;
 use spate_exact::{ErrorNorms, RadialDamBreak};
 use support::*;
 

@@ -4,9 +4,9 @@
 //! between the particles' and the reference's radial/1-D volume distributions).
 //!
 //! Tier 1 runs coarse versions of the shipped scenes; the full scenes are tier 2
-//! (`cargo test --release -p spate-tests --test refinement -- --ignored --nocapture`).
+//! (`cargo test --release -p spate-tests --test integration refinement:: -- --ignored --nocapture`).
 
-mod support;
+use crate::support;
 use spate_exact::{RadialDamBreak, Ritter};
 use spate_scene::Run;
 use support::*;

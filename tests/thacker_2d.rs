@@ -1,7 +1,7 @@
 //! Thacker's planar surface in a paraboloid (guide 4.3.1, SCHEME.md §13.4): depth,
 //! velocity and the moving shoreline through one full period, at two resolutions.
 
-mod support;
+use crate::support;
 use spate_exact::{ErrorNorms, ThackerPlanar};
 use support::*;
 

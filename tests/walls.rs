@@ -1,7 +1,7 @@
 //! Closed boundaries (virtual boundary particles): still water stays still next to straight
 //! and 45° walls, a long sloshing run leaks no particle, 1-D closed ends hold still water.
 
-mod support;
+use crate::support;
 use spate_scene::Scene;
 use support::*;
 

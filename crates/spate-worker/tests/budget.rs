@@ -2,7 +2,7 @@
 //! budget with a checkpoint, again and again, and the attempts add up to the full run
 //! (bit-identical to the run never stopped).
 
-mod common;
+use crate::common;
 
 use std::time::Instant;
 

@@ -3,7 +3,7 @@
 //! and a numerical failure — each with its exit code, its message, and the old checkpoints
 //! intact.
 
-mod common;
+use crate::common;
 
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::Path;

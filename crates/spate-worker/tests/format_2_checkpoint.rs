@@ -8,7 +8,7 @@
 //! it on 2026-12-18: step 5 (t = 0.15 s, mid-run) and step 10 (the end). Never regenerate
 //! them: they stand for files users already have.
 
-mod common;
+use crate::common;
 
 use common::*;
 use spate_checkpoint::{load_path, Expect, MAGIC};

@@ -7,7 +7,7 @@
 //! of the wall time is spent writing checkpoints and most signals land during a write; the
 //! test prints the measured fraction.
 
-mod common;
+use crate::common;
 
 use common::*;
 

@@ -1,7 +1,7 @@
 //! Job mode (`spate-worker --job DIR`): the worker reads the manifest's policy and records its
 //! attempts, progress and latest checkpoint in it; threads do not change the bits.
 
-mod common;
+use crate::common;
 
 use std::process::{Command, Stdio};
 use std::time::Duration;

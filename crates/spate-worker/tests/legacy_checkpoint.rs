@@ -7,7 +7,7 @@
 //! of it: step 36 (mid-run) and step 71 (the end). Never regenerate them: they stand for files
 //! users already have.
 
-mod common;
+use crate::common;
 
 use common::*;
 use spate_checkpoint::{load_path, Expect};

@@ -5,7 +5,7 @@
 //! two of the three points are not reached yet). A full 22.5 s run (10–25 min), so it is run by hand:
 //!
 //! ```sh
-//! cargo test --release -p spate-worker --test okushiri_raster_maps -- --ignored --nocapture
+//! cargo test --release -p spate-worker --test integration okushiri_raster_maps:: -- --ignored --nocapture
 //! ```
 //!
 //! The output folder is kept (its path is printed) for a look at the maps.

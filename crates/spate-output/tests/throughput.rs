@@ -1,5 +1,5 @@
 //! Write throughput for a 10⁶-particle 2-D frame (CSV and binary VTU). Not a timed assertion:
-//! run with `cargo test -p spate-output --release --test throughput -- --ignored --nocapture`.
+//! run with `cargo test -p spate-output --release --test integration throughput:: -- --ignored --nocapture`.
 
 use spate_output::{Frame, FrameWriter, VtuOptions, VtuSeries};
 use std::time::Instant;

@@ -4,7 +4,7 @@
 //! by `regenerate_v1_fixture` below. If this test fails after a change, the change broke
 //! reading existing checkpoints: bump `FORMAT_VERSION` and add a migration instead of
 //! regenerating the file. Regenerate only to *add* a fixture of a new version:
-//! `cargo test -p spate-checkpoint --test fixture_v1 -- --ignored regenerate_v1_fixture`.
+//! `cargo test -p spate-checkpoint --test integration -- --ignored regenerate_v1_fixture`.
 
 use std::path::PathBuf;
 

@@ -49,7 +49,8 @@ fn full_disk_fails_with_io_error_and_keeps_older_checkpoints() {
     let mut cmd = Command::new(exe);
     cmd.args([
         "--exact",
-        "full_disk_child",
+        // the test's full name in this binary (tests/integration.rs: `mod full_disk;`)
+        "full_disk::full_disk_child",
         "--ignored",
         "--nocapture",
         "--test-threads=1",

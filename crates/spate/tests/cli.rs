@@ -2,7 +2,7 @@
 //! resume, cancel, logs, concurrency, and the clear errors (damaged manifest, unknown id,
 //! read-only store).
 
-mod common;
+use crate::common;
 
 use std::os::unix::fs::PermissionsExt;
 use std::process::Command;

@@ -1,7 +1,7 @@
 //! End-to-end tests of the local runner (`spate serve`) with real worker processes (the fake
 //! worker of examples/fake-worker.rs, which honours the exit-code and signal contract).
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

@@ -5,7 +5,7 @@
 //! The worker is the fake worker (examples/fake-worker.rs), except in
 //! `real_worker_end_to_end`, which needs the real `spate-worker`.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -3,7 +3,8 @@
 //! Every test here is skipped — with a `SKIPPED:` line saying so — only when `sbatch` is not
 //! installed. When `sbatch` exists but the cluster does not answer, the tests fail.
 //! The worker is the fake worker (examples/fake-worker.rs), except in
-//! `real_worker_end_to_end`, which needs the real `spate-worker`.
+//! `real_worker_end_to_end` and `tier2_real_worker_longer_than_its_slot` (tier 2, ignored),
+//! which need the real `spate-worker`.
 
 use crate::common;
 
@@ -489,9 +490,17 @@ fn refined_scene(dir: &std::path::Path, f: f64) -> std::path::PathBuf {
 /// machine's cores: its CPU seconds divided by the core count, a lower bound on the wall
 /// time of the same work under Slurm whatever else runs on the machine (a bound from wall
 /// time alone fails when the calibration runs on a busy machine and the job on an idle one).
+///
+/// Tier 2: it needs >= 40 s of the machine's cores twice (the calibration, then the job) plus
+/// the slots and requeues, ~2 min of wall time with both cores busy (5 min on a loaded
+/// machine). Tier 1 covers its two halves: `time_limit_signal_requeue_resume_bit_identical`
+/// (Slurm's own time-limit signal, exit 75, requeue, resume, bit-identical, with the test
+/// worker) and `real_worker_end_to_end` (the real worker signalled under Slurm, requeued,
+/// resumed, every output file identical).
 #[test]
-fn real_worker_longer_than_its_slot() {
-    if !have_slurm("real_worker_longer_than_its_slot") {
+#[ignore = "tier 2: real worker through 1-minute Slurm slots, ~2 min with both cores busy"]
+fn tier2_real_worker_longer_than_its_slot() {
+    if !have_slurm("tier2_real_worker_longer_than_its_slot") {
         return;
     }
     let worker = common::real_worker();

@@ -270,6 +270,40 @@ pub fn job_alive(m: &Manifest) -> bool {
     }
 }
 
+/// Whether Slurm still has the job and it will run (again): pending, running, requeued or
+/// suspended, not one that is ending (completing, being signalled, staging out), which will
+/// never run the worker again.
+pub fn job_will_run(m: &Manifest) -> bool {
+    let Some(id) = &m.backend.job_id else {
+        return false;
+    };
+    match query(std::slice::from_ref(id)).and_then(|q| q.get(id).cloned()) {
+        Some((s, _)) => is_active(&s) && !is_ending(&s),
+        None => false,
+    }
+}
+
+/// Waits (polling every half second, at most `timeout`) until Slurm no longer lists the job
+/// as active; returns whether it did. A job the user cancelled lingers as COMPLETING for a
+/// moment after its worker exits: a resubmission must wait for it, or two workers could
+/// overlap on the same run folder.
+pub fn wait_until_ended(m: &Manifest, timeout: std::time::Duration) -> bool {
+    let t0 = std::time::Instant::now();
+    loop {
+        if !job_alive(m) {
+            return true;
+        }
+        if t0.elapsed() >= timeout {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+}
+
+fn is_ending(state: &str) -> bool {
+    matches!(state, "COMPLETING" | "SIGNALING" | "STAGE_OUT")
+}
+
 fn is_active(state: &str) -> bool {
     matches!(
         state,

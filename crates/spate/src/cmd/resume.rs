@@ -8,6 +8,10 @@ use spate_jobs::{BackendKind, JobState, Store};
 use crate::error::CliError;
 use crate::slurm;
 
+/// How long `spate resume` waits for a Slurm job that is ending (e.g. COMPLETING) to leave
+/// the queue before it resubmits.
+const ENDING_WAIT: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// Arguments of `spate resume`.
 #[derive(Debug, Args)]
 pub struct ResumeArgs {
@@ -22,7 +26,18 @@ pub fn run(store: &Store, a: ResumeArgs) -> Result<ExitCode, CliError> {
     let slurm = m0.backend.kind == BackendKind::Slurm;
     // A Slurm job still pending or running just continues; otherwise it is resubmitted, and
     // the old (finished) Slurm id is dropped so no refresh mistakes its end for this job's.
-    let alive = slurm && slurm::job_alive(&m0);
+    // A cancelled job's Slurm job never runs again, and one that is ending (COMPLETING just
+    // after its worker exited) is waited for, so the resubmission cannot overlap it.
+    let alive = slurm && m0.state != JobState::Cancelled && slurm::job_will_run(&m0);
+    if slurm && !alive && !slurm::wait_until_ended(&m0, ENDING_WAIT) {
+        return Err(CliError::with_code(75, format!(
+            "job {}: its Slurm job {} is still ending after {} s; run `spate resume {}` again once `squeue` no longer lists it",
+            a.id,
+            m0.backend.job_id.clone().unwrap_or_default(),
+            ENDING_WAIT.as_secs(),
+            a.id
+        )));
+    }
     let before = dir.update(|m| {
         let from = m.state;
         match from {

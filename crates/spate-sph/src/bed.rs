@@ -64,6 +64,8 @@ pub(crate) struct BedSampler<const D: usize> {
     /// Distance a fluid particle may move before its stencil is rebuilt.
     margin: f64,
     stencils: Vec<Stencil<D>>,
+    /// Mean number of bottom particles per occupied grid cell (to cost a grid query).
+    points_per_cell: f64,
 }
 
 /// What the bed sweep gives one fluid particle.
@@ -107,7 +109,9 @@ impl<const D: usize> BedSampler<D> {
                 }
             })
             .collect();
+        let points_per_cell = bot.len() as f64 / grid.occupied_cells().max(1) as f64;
         BedSampler {
+            points_per_cell,
             points,
             grid,
             position_of,
@@ -134,10 +138,16 @@ impl<const D: usize> BedSampler<D> {
         mut mark: impl FnMut(usize),
     ) {
         let r2max = radius * radius;
+        // the stencil holds everything within the bed's reach: worth scanning instead of the
+        // grid only when the grid query would visit more points (a fluid h well below the
+        // bottom particles' reach, as in a smooth bed of wide kernels, favours the grid)
+        let cells_visited =
+            (2.0 * (radius / self.grid.cell()).ceil().max(1.0) + 1.0).powi(D as i32);
+        let grid_points = cells_visited * self.points_per_cell;
         let stencil = self.stencils.get(i).and_then(|s| {
             let a = s.anchor?;
             let valid = (x - a).norm_squared() < self.margin * self.margin;
-            (valid && radius <= self.reach).then_some(s)
+            (valid && radius <= self.reach && (s.points.len() as f64) < grid_points).then_some(s)
         });
         match stencil {
             Some(s) => {

@@ -116,6 +116,11 @@ impl<const D: usize> CellGrid<D> {
         &self.order
     }
 
+    /// How many cells hold at least one point.
+    pub fn occupied_cells(&self) -> usize {
+        self.start.windows(2).filter(|w| w[1] > w[0]).count()
+    }
+
     /// The cell side actually used (may exceed the requested one to bound the cell count).
     pub fn cell(&self) -> f64 {
         self.cell

@@ -307,11 +307,60 @@ fn split_merge_run_is_thread_count_independent() {
     assert!(one == two, "1 and 2 threads differ");
 }
 
+/// Issue 10: the Parma dam break with splitting at twice the spacing (1,107 particles, wall
+/// spacing 0.015 m) to 1.2 s. The thin front of split daughters reaches the side walls at
+/// t ≈ 0.8 s at about 1 m/s; their ghosts must turn it as they turn unsplit water, a few
+/// millimetres off the wall. With ghosts of a lattice particle's mass at the daughters' own h0
+/// (α² of the mother's) the summation depth dipped at every wall, the front was drawn onto
+/// the wall lines and parked there by the drift check (9e-6 m off at outputs), and the
+/// wall limit cut the time step to ~1e-4 s: 365 steps to 1.2 s instead of 160, 12.7 m deep. Now
+/// the closest is 3.8 mm and the deepest 0.19 m (the Fortran's gate-corner spike at full
+/// resolution is 0.189 m).
+#[test]
+fn split_daughters_at_a_wall_are_held_off_it_like_unsplit_water() {
+    let mut s = scene("parma-dam-break-2d-split");
+    scale_spacing(&mut s, 2.0);
+    for w in &mut s.walls {
+        if let spate_scene::Wall::Segment { spacing, .. } = w {
+            *spacing *= 2.0;
+        }
+    }
+    s.time.end = 1.2;
+    let mut run = build2(&s);
+    let (mut steps, mut splits, mut returns) = (0u64, 0u64, 0u64);
+    let (mut closest, mut deepest) = (f64::INFINITY, 0.0f64);
+    run_to_output(&mut run, u64::MAX, |r, rep| {
+        steps += 1;
+        splits += u64::from(rep.splits);
+        returns += u64::from(rep.wall_returns);
+        let f = &r.state.fluid;
+        for i in 0..f.len() {
+            // the side walls y = 0 and y = 1.2 downstream of the dam
+            if f.x[i][0] > 0.825 {
+                closest = closest.min(f.x[i][1].min(1.2 - f.x[i][1]));
+            }
+            deepest = deepest.max(depth(r, i));
+        }
+    });
+    eprintln!("coarse Parma with splitting to 1.2 s: {steps} steps, {splits} splits, {returns} drifts turned back at a wall, closest to a side wall {closest:.2e} m, deepest {deepest:.4} m");
+    assert!(splits > 0, "no splits");
+    assert!(
+        closest > 5e-4,
+        "a particle came within {closest:.2e} m of a side wall"
+    );
+    assert!(
+        deepest < 0.3,
+        "depth spike {deepest} m (initial depth 0.15 m)"
+    );
+    assert!(steps < 250, "{steps} steps: the time step collapsed");
+    assert!(mass_defect(&run).abs() < 1e-12);
+}
+
 /// Parma with splitting (guide 4.3.3) to 5.01 s: particle count and centre-line front over
 /// time, exact mass, no particle across a wall, the deepest particle (spikes), NR failures,
 /// and the pairing monitor.
 #[test]
-#[ignore = "not in CI yet: the Parma dam break with splitting to 5.01 s does not finish: from t ≈ 0.95 s the time step falls to 4e-5–3e-4 s (particles pressed onto the side walls, a 2.8 m depth spike at a wall; t = 1.39 s after 4.8 min on 2 threads, 2026-12-18); run by hand"]
+#[ignore = "long: the Parma dam break with splitting to 5.01 s, 1,071 steps, 4,374 → 17,886 particles (about 5 CPU-min; issue 10 fixed by the ghost mass of daughters, 2026-12-18); run by hand"]
 fn by_hand_parma_with_splitting() {
     let s = scene("parma-dam-break-2d-split");
     let mut run = build2(&s);

@@ -41,4 +41,4 @@ pub use refine::{Refinement, RefinementLog};
 pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport, TimeStepLimit};
 pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
-pub use walls::{keep_in_front, WallShape, Walls};
+pub use walls::{keep_in_front, GhostMass, WallShape, Walls};

@@ -34,12 +34,12 @@
 //! kernel with its own `h`) iterated as a global Jacobi fixed point (SCHEME.md §3.6):
 //! [`scatter_density`].
 
-use crate::kernel::{h_pow, sigma, w, w0};
+use crate::kernel::{sigma, w, w0};
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
 use crate::solver::h_of_rho;
 use crate::state::{Fluid, State, Vector};
-use crate::walls::{WallShape, Walls};
+use crate::walls::{GhostMass, WallShape, Walls};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -296,10 +296,9 @@ pub struct Family<const D: usize> {
 /// families made, or the budget error (then the state is unchanged).
 ///
 /// A particle whose daughters would stand closer to a wall than `η h` (a vertex path
-/// `x → x + 2·η h·o` crosses one of `walls`) is not split. The reference splits it and puts
-/// daughters behind or on the wall; here such daughters were pushed onto the wall line by
-/// the drift check, piled up there and cut the wall-limited time step to ~1e-5 s on the Parma
-/// case.
+/// `x → x + 2·η h·o` crosses one of `walls`) is not split. The reference splits it and may put
+/// daughters behind or on the wall. (What drew the Parma case's daughters onto its side
+/// walls was their ghost mass, see [`ghost_base_mass`].)
 pub fn split<const D: usize>(
     r: &Refinement,
     rho_w: f64,
@@ -563,14 +562,15 @@ pub fn merge<const D: usize>(
     merges
 }
 
-/// The base mass of particle `i`'s wall ghosts in a refined run: `ρ0 h0^D / coef^D`, the mass
-/// of a lattice particle at the particle's own resolution. It equals the particle's mass for
-/// an unsplit interior particle and scales with the daughters' `h`, so a daughter next to a
-/// wall reads the wall's share of its depth. (The reference gives daughters their mother's
-/// mass, SCHEME.md §14 item 11, which is right for one generation only.)
+/// The mass rule of particle `i`'s wall ghosts in a refined run: the mass of the fluid cell
+/// each ghost mirrors, from the particle's reference density ([`GhostMass::Density`]), so a
+/// daughter of any generation (or a merged particle) next to a wall reads the wall's share
+/// of its depth as an unsplit particle does. (The reference gives daughters their mother's
+/// creation mass, SCHEME.md §14 item 11, `1/α` too heavy; a lattice particle's mass at the
+/// daughter's own `h0` is `α` too light.)
 #[inline(always)]
-pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize, coef: f64) -> f64 {
-    f.rho0[i] * h_pow::<D>(f.h0[i]) / h_pow::<D>(coef)
+pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize) -> GhostMass {
+    GhostMass::Density(f.rho0[i])
 }
 
 /// A mother is split only if each daughter would stand at least `(WALL_CLEARANCE − 1)·η h`
@@ -638,7 +638,7 @@ pub fn scatter_density<const D: usize>(
                     }
                 }
                 if let Some((wl, grid)) = walls {
-                    let m0 = ghost_base_mass(fr, i, coef);
+                    let m0 = ghost_base_mass(fr, i);
                     wl.for_each_ghost(grid, &xi, &fr.v[i], hi, fr.h0[i], m0, coef, |r, _, mg| {
                         s += mg * w::<D>(r.norm(), hi);
                     });

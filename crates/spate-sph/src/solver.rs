@@ -336,14 +336,18 @@ fn rebuild_open_grid<const D: usize>(sc: &mut Scratch<D>, st: &State<D>) {
     }
 }
 
-/// Base mass of particle `i`'s wall ghosts: its own mass, or in a refined run the mass of a
-/// lattice particle at its own resolution ([`crate::refine::ghost_base_mass`]).
+/// Mass rule of particle `i`'s wall ghosts: from its own mass, or in a refined run from its
+/// reference density ([`crate::refine::ghost_base_mass`]).
 #[inline(always)]
-fn ghost_mass<const D: usize>(p: &Params, f: &crate::state::Fluid<D>, i: usize) -> f64 {
+fn ghost_mass<const D: usize>(
+    p: &Params,
+    f: &crate::state::Fluid<D>,
+    i: usize,
+) -> crate::walls::GhostMass {
     if p.refinement.is_some() {
-        crate::refine::ghost_base_mass(f, i, p.h_coefficient)
+        crate::refine::ghost_base_mass(f, i)
     } else {
-        f.mass[i]
+        crate::walls::GhostMass::Creation(f.mass[i])
     }
 }
 

@@ -5,7 +5,7 @@
 //! of itself whose normal offset is clamped to `ℓ` and `3ℓ` (`ℓ = Δv·h/h0`), so the ghosts
 //! stand in for the first two mirrored fluid rows. Ghosts carry the particle's own depth,
 //! smoothing length and Ω, a free-slip velocity whose normal part vanishes linearly on the
-//! wall, and the mass `m0·(2·coef·Δv/h)^(D−1)` (one mirrored row per ghost line).
+//! wall, and the mass of the fluid cell it mirrors ([`GhostMass`]).
 //!
 //! Deviations from the reference, each a fix listed in SCHEME.md §14: the clamp acts on the
 //! normal component only (rotation invariant; the component-wise clamp reads still water
@@ -21,6 +21,59 @@
 use crate::neighbours::CellGrid;
 use crate::state::{Matrix, Vector};
 use serde::{Deserialize, Serialize};
+
+/// The mass rule of a fluid particle's ghosts.
+///
+/// A ghost stands for one cell of the mirrored fluid: `2Δv` along the wall (point reflections
+/// through virtual particles `Δv` apart) by `2ℓ` across it (rows at `ℓ` and `3ℓ`,
+/// `ℓ = Δv·h/h0`), at the particle's density `ρ = ρ0 (h0/h)^D`, so its mass is
+/// `ρ0 (2Δv)^D (h0/h)^(D−1)` ([`GhostMass::Density`]). The reference writes this as
+/// `m0·(2·coef·Δv/h)^(D−1)` with the particle's creation mass `m0 = ρ0 Δx^D`
+/// ([`GhostMass::Creation`], SCHEME.md §7.2), which is the same when the fluid lattice has
+/// `Δx = 2Δv` and `h0 = coef·Δx` (the scenes' walls are placed so). A split daughter has a
+/// smaller `h0` but the same walls: by `m0` its ghosts carry the mother's mass (the reference,
+/// SCHEME.md §14 item 11: `1/α` too heavy) or a lattice particle's at its own `h0` (`α` too
+/// light: the summation depth then dips at every wall, the thin front of the Parma case was
+/// drawn into the side walls and parked on them); by `ρ0` they carry exactly the fluid they
+/// mirror, for any generation and for merged particles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum GhostMass {
+    /// The reference's rule from a creation mass `m0` (kg).
+    Creation(f64),
+    /// The mirrored cell's mass from the particle's reference density `ρ0` (kg/m^D).
+    Density(f64),
+}
+
+impl From<f64> for GhostMass {
+    fn from(m0: f64) -> Self {
+        GhostMass::Creation(m0)
+    }
+}
+
+impl GhostMass {
+    /// The mass of one ghost of a particle with smoothing lengths `h`, `h0` through a virtual
+    /// particle of spacing `dv`.
+    #[inline(always)]
+    fn of<const D: usize>(self, dv: f64, h: f64, h0: f64, coef: f64) -> f64 {
+        match self {
+            GhostMass::Creation(m0) => {
+                if D == 1 {
+                    m0
+                } else {
+                    m0 * 2.0 * coef * dv / h
+                }
+            }
+            GhostMass::Density(rho0) => {
+                let cell = 2.0 * dv;
+                if D == 1 {
+                    rho0 * cell
+                } else {
+                    rho0 * cell * cell * (h0 / h)
+                }
+            }
+        }
+    }
+}
 
 /// Virtual boundary particles: position, inward unit normal and spacing `Δv`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -122,7 +175,8 @@ impl<const D: usize> Walls<D> {
     }
 
     /// Call `f(r_ig, v_g, m_g)` for every ghost of a fluid particle that lies inside its
-    /// kernel support (`r_ig = x_i − x_g`, `|r_ig| < 2h`).
+    /// kernel support (`r_ig = x_i − x_g`, `|r_ig| < 2h`); `mass` is the rule of `m_g`
+    /// ([`GhostMass`]; a plain `f64` is the reference's creation mass `m0`).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn for_each_ghost(
@@ -132,10 +186,11 @@ impl<const D: usize> Walls<D> {
         vi: &Vector<D>,
         h: f64,
         h0: f64,
-        m0: f64,
+        mass: impl Into<GhostMass>,
         coef: f64,
         mut f: impl FnMut(Vector<D>, Vector<D>, f64),
     ) {
+        let rule: GhostMass = mass.into();
         let support2 = 4.0 * h * h;
         grid.for_each_candidate(xi, 2.0 * h, |v| {
             let n = self.normal[v];
@@ -165,7 +220,7 @@ impl<const D: usize> Walls<D> {
                 let nc = n.dot(&e);
                 offset += e * (dc * ell / ell.max(dc * nc));
             }
-            let mass = if D == 1 { m0 } else { m0 * 2.0 * coef * dv / h };
+            let mass = rule.of::<D>(dv, h, h0, coef);
             let vn = vi.dot(&n);
             let vt = vi - n * vn;
             for factor in [1.0, 3.0] {

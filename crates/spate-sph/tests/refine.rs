@@ -243,3 +243,111 @@ fn a_particle_whose_daughters_would_reach_a_wall_is_not_split() {
         );
     }
 }
+
+/// Depth error the wall ghosts leave at a particle at distance `s` in front of a long
+/// straight wall (virtual particles `dv` apart on y = 0) in fluid of density `rho`: their
+/// depth `Σ_g m_g W(|x − x_g|, h)` less what the mirrored fluid gives in the continuum,
+/// `ρ ∫_{y<0} W dA`, as a fraction of `ρ`.
+fn ghost_depth_error(
+    s: f64,
+    h: f64,
+    h0: f64,
+    rho: f64,
+    mass: spate_sph::GhostMass,
+    dv: f64,
+) -> f64 {
+    use spate_sph::neighbours::CellGrid;
+    use spate_sph::walls::Walls;
+    let mut walls = Walls::<2>::default();
+    for k in -200..=200 {
+        walls.push(
+            Vector::<2>::new(k as f64 * dv, 0.0),
+            Vector::<2>::new(0.0, 1.0),
+            dv,
+        );
+    }
+    let grid = CellGrid::build(&walls.x, 2.0 * h);
+    // over one wall spacing of tangential positions (the ghosts follow the particle)
+    let (nt, ng) = (8, 400);
+    let mut ghosts = 0.0;
+    for t in 0..nt {
+        let x = Vector::<2>::new((t as f64 + 0.5) / nt as f64 * dv, s);
+        walls.for_each_ghost(
+            &grid,
+            &x,
+            &Vector::<2>::zeros(),
+            h,
+            h0,
+            mass,
+            1.2,
+            |r, _, m| {
+                ghosts += m * w::<2>(r.norm(), h);
+            },
+        );
+    }
+    ghosts /= nt as f64;
+    // midpoint quadrature of the half plane behind the wall
+    let d = 4.0 * h / ng as f64;
+    let mut cont = 0.0;
+    for a in 0..ng {
+        for b in 0..ng / 2 {
+            let p = Vector::<2>::new(-2.0 * h + (a as f64 + 0.5) * d, -(b as f64 + 0.5) * d);
+            cont += w::<2>((p - Vector::<2>::new(0.0, s)).norm(), h) * d * d;
+        }
+    }
+    ghosts / rho - cont
+}
+
+#[test]
+fn a_daughters_wall_ghosts_carry_the_fluid_they_mirror() {
+    // a lattice Δx = 2Δv with h0 = 1.2 Δx, as the scenes place walls; a mother at rest and
+    // her daughters (h0 and h times α = 0.9, same depth), also after two generations and on
+    // a thin front (h = 4 h0)
+    let (dv, rho0) = (0.0075, 150.0);
+    let dx = 2.0 * dv;
+    let h0 = 1.2 * dx;
+    let mut fluid = Fluid::<2>::default();
+    fluid.push_particle(
+        0,
+        Vector::<2>::zeros(),
+        Vector::<2>::zeros(),
+        Vector::<2>::zeros(),
+        rho0 * dx * dx,
+        rho0,
+        h0,
+    );
+    let mother_rule = spate_sph::GhostMass::Creation(fluid.mass[0]);
+    for stretch in [1.0, 4.0] {
+        let rho = rho0 / (stretch * stretch);
+        // at and beyond the clamp distance ℓ = Δv·h/h0 (0.42–0.51 h here), where the ghost
+        // rows stand still for the mirrored fluid (closer in they follow the particle)
+        for s in [0.5, 0.6] {
+            let h = stretch * h0;
+            let mother = ghost_depth_error(s * h, h, h0, rho, mother_rule, dv);
+            for generation in [1, 2] {
+                let a = 0.9f64.powi(generation);
+                let mut f = fluid.clone();
+                f.h0[0] = a * h0;
+                let rule = ghost_base_mass(&f, 0);
+                let daughter = ghost_depth_error(s * a * h, a * h, a * h0, rho, rule, dv);
+                // the previous rule: a lattice particle's mass at the daughter's own h0
+                let lattice = spate_sph::GhostMass::Creation(rho0 * (a * h0 / 1.2).powi(2));
+                let light = ghost_depth_error(s * a * h, a * h, a * h0, rho, lattice, dv);
+                eprintln!("h/h0 {stretch}, s/h {s}: depth error of the ghosts, mother {mother:+.4}, generation {generation} {daughter:+.4} (lattice-mass rule {light:+.4})");
+                // about as close to the mirrored fluid as the mother's; the lattice-mass rule
+                // (α² of the mother's ghost mass after one generation) is not. (The two ghost
+                // rows sample a narrower kernel more coarsely, ℓ/h = Δv/h0 grows by 1/α per
+                // generation: up to 1 % of the depth more per generation, whatever the mass.)
+                let tol = 0.01 * generation as f64;
+                assert!(
+                    light.abs() > mother.abs() + tol,
+                    "lattice-mass rule {light:+.4}"
+                );
+                assert!(
+                    daughter.abs() < mother.abs() + tol,
+                    "generation {generation} at s/h = {s}, h/h0 = {stretch}: {daughter:+.4} vs the mother's {mother:+.4}"
+                );
+            }
+        }
+    }
+}

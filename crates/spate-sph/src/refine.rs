@@ -587,6 +587,12 @@ const REACH_MARGIN: f64 = 1.25;
 /// neighbour's was above the tolerance are iterated (the reference skips such converged
 /// cells). Returns the final lists, the number of passes and the number of particles whose
 /// last residual was above the tolerance.
+///
+/// Lists from before (`lists`) are never reused here: which particles count as a list
+/// neighbour decides the active set, so the lists must be a function of the state alone —
+/// built fresh at this step's start, as a resumed run builds them. Reused lists hold extra,
+/// older pairs, and a run resumed from a checkpoint would skip other particles than the run
+/// that wrote it and end with other bits.
 #[allow(clippy::too_many_arguments)]
 pub fn scatter_density<const D: usize>(
     f: &mut Fluid<D>,
@@ -604,7 +610,8 @@ pub fn scatter_density<const D: usize>(
         .into_par_iter()
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
         .collect();
-    let mut lists = lists;
+    drop(lists);
+    let mut lists: Option<NeighbourLists> = None;
     let mut passes = 0;
     let mut not_converged = 0;
     // particles still iterated: as in the reference (`loop_2D.f`, which skips cells whose

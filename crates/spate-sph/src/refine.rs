@@ -588,15 +588,14 @@ const REACH_MARGIN: f64 = 1.25;
 /// cells). Returns the final lists, the number of passes and the number of particles whose
 /// last residual was above the tolerance.
 ///
-/// Lists from before (`lists`) are never reused here: which particles count as a list
-/// neighbour decides the active set, so the lists must be a function of the state alone —
-/// built fresh at this step's start, as a resumed run builds them. Reused lists hold extra,
-/// older pairs, and a run resumed from a checkpoint would skip other particles than the run
-/// that wrote it and end with other bits.
+/// The lists are built fresh here, never taken over from an earlier step: which particles
+/// count as a list neighbour decides the active set, so the lists must be a function of the
+/// state alone, as they are in a run resumed from a checkpoint. Reused lists hold extra,
+/// older pairs, and a resumed run would skip other particles than the run that wrote the
+/// checkpoint and end with other bits.
 #[allow(clippy::too_many_arguments)]
 pub fn scatter_density<const D: usize>(
     f: &mut Fluid<D>,
-    lists: Option<NeighbourLists>,
     rho_start: &[f64],
     walls: Option<(&Walls<D>, &CellGrid<D>)>,
     open: Option<(&OpenBoundaries<D>, &CellGrid<D>)>,
@@ -610,7 +609,6 @@ pub fn scatter_density<const D: usize>(
         .into_par_iter()
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
         .collect();
-    drop(lists);
     let mut lists: Option<NeighbourLists> = None;
     let mut passes = 0;
     let mut not_converged = 0;

@@ -896,13 +896,11 @@ fn step_impl<const D: usize>(
     obs.enter(Stage::Density);
     let (nr_max, nr_fail) = if nr && p.refinement.is_some() {
         // scatter form, Jacobi fixed point (SCHEME.md §3.6)
-        let lists = sc.lists.take();
         // disjoint borrows: the walls and buffers are read, the fluid is written
         let walls = st.walls.as_ref().zip(sc.wall_grid.as_ref());
         let open = st.open.as_ref().zip(sc.open_grid.as_ref());
         let (lists, passes, fails) = crate::refine::scatter_density(
             &mut st.fluid,
-            lists,
             &rho_pred,
             walls,
             open,
@@ -1626,9 +1624,10 @@ fn interpolate_bed<const D: usize>(sc: &mut Scratch<D>, st: &mut State<D>) -> Ve
 /// beyond the water's edge.
 fn wet_bottom<const D: usize>(sc: &Scratch<D>, st: &State<D>) -> Vec<bool> {
     use std::sync::atomic::{AtomicBool, Ordering};
-    let (Some(bot), Some(grid)) = (st.bottom.as_ref(), sc.bed.as_ref().map(|b| b.grid())) else {
+    let (Some(bot), Some(sampler)) = (st.bottom.as_ref(), sc.bed.as_ref()) else {
         return Vec::new();
     };
+    let grid = sampler.grid();
     let wet: Vec<AtomicBool> = (0..bot.len()).map(|_| AtomicBool::new(false)).collect();
     // a boolean OR: the result does not depend on the order of the stores
     let mark = |x: &Vector<D>, radius: f64| {
@@ -1639,7 +1638,6 @@ fn wet_bottom<const D: usize>(sc: &Scratch<D>, st: &State<D>) -> Vec<bool> {
         });
     };
     let f = &st.fluid;
-    let sampler = sc.bed.as_ref().expect("a bed grid comes with its sampler");
     (0..f.len())
         .into_par_iter()
         .with_min_len(PAR_GRAIN)

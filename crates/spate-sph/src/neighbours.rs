@@ -149,7 +149,24 @@ impl<const D: usize> CellGrid<D> {
 
     /// Call `f(j)` for every particle in the cells within `radius` of `p` (a superset of the
     /// particles within `radius`).
+    #[inline]
     pub fn for_each_candidate(&self, p: &Vector<D>, radius: f64, mut f: impl FnMut(usize)) {
+        self.for_each_candidate_range(p, radius, |range| {
+            for &j in &self.order[range] {
+                f(j as usize);
+            }
+        });
+    }
+
+    /// Call `f(range)` for each cell within `radius` of `p`, `range` being the cell's slice of
+    /// [`Self::order`], in the order [`Self::for_each_candidate`] visits the cells: for sweeps
+    /// that keep per-point data in grid order and read it contiguously.
+    pub fn for_each_candidate_range(
+        &self,
+        p: &Vector<D>,
+        radius: f64,
+        mut f: impl FnMut(std::ops::Range<usize>),
+    ) {
         let reach = (radius / self.cell).ceil().max(1.0);
         let mut lo = [0usize; D];
         let mut hi = [0usize; D];
@@ -166,14 +183,17 @@ impl<const D: usize> CellGrid<D> {
         }
         let mut c = lo;
         loop {
+            // the cells along axis 0 are adjacent in `start`: one range for the whole row
             let l = Self::linear(&self.dims, &c);
-            for &j in &self.order[self.start[l] as usize..self.start[l + 1] as usize] {
-                f(j as usize);
+            let l_end = l + (hi[0] - lo[0]);
+            let (a, b) = (self.start[l] as usize, self.start[l_end + 1] as usize);
+            if b > a {
+                f(a..b);
             }
-            // odometer over the D-dimensional box lo..=hi
-            let mut d = 0;
+            // odometer over axes 1.. of the box lo..=hi
+            let mut d = 1;
             loop {
-                if d == D {
+                if d >= D {
                     return;
                 }
                 if c[d] < hi[d] {
@@ -192,8 +212,36 @@ struct Level<const D: usize> {
     grid: CellGrid<D>,
     /// Largest `2·reach` of the level's particles (every query scans at least this far).
     cell: f64,
-    /// Global index of each grid point; `None` when the level holds every particle in order.
-    members: Option<Vec<u32>>,
+    /// Global index, position and reach of the level's particles in the grid's order
+    /// ([`CellGrid::order`]): the list build reads a cell's candidates contiguously.
+    id: Vec<u32>,
+    x: Vec<Vector<D>>,
+    reach: Vec<f64>,
+}
+
+impl<const D: usize> Level<D> {
+    /// A level over the particles `members` (all of them, in order, when `None`).
+    fn new(
+        x: &[Vector<D>],
+        reach: &[f64],
+        members: Option<Vec<u32>>,
+        cell: f64,
+        grid: CellGrid<D>,
+    ) -> Self {
+        let id: Vec<u32> = match &members {
+            None => grid.order().to_vec(),
+            Some(m) => grid.order().par_iter().map(|&l| m[l as usize]).collect(),
+        };
+        let xs = id.par_iter().map(|&j| x[j as usize]).collect();
+        let rs = id.par_iter().map(|&j| reach[j as usize]).collect();
+        Level {
+            grid,
+            cell,
+            id,
+            x: xs,
+            reach: rs,
+        }
+    }
 }
 
 /// The particles split by reach into levels whose cell sides grow by 2: level 0 holds those
@@ -253,12 +301,9 @@ impl<const D: usize> Levels<D> {
                 .with_min_len(PAR_GRAIN)
                 .map(|r| 2.0 * r)
                 .reduce(|| 0.0, f64::max);
+            let grid = CellGrid::build_preferring(x, cell * CELL_OF_RADIUS, cell);
             return Levels {
-                grids: vec![Level {
-                    grid: CellGrid::build_preferring(x, cell * CELL_OF_RADIUS, cell),
-                    cell,
-                    members: None,
-                }],
+                grids: vec![Level::new(x, reach, None, cell, grid)],
                 flat: Vec::new(),
             };
         }
@@ -287,30 +332,40 @@ impl<const D: usize> Levels<D> {
                 .with_min_len(PAR_GRAIN)
                 .map(|&j| x[j as usize])
                 .collect();
-            grids.push(Level {
-                grid: CellGrid::build_preferring(&pos, cell * CELL_OF_RADIUS, cell),
-                cell,
-                members: Some(members),
-            });
+            let grid = CellGrid::build_preferring(&pos, cell * CELL_OF_RADIUS, cell);
+            grids.push(Level::new(x, reach, Some(members), cell, grid));
         }
         flat.sort_unstable();
         Levels { grids, flat }
     }
 
-    /// Call `f(j)` for a superset of the particles `j` with `r_ij < 2·max(reach_i, reach_j)`,
-    /// `ri` being the query particle's reach: on each level, every particle within
-    /// `max(2·ri, cell)`, and every particle of the flat list.
+    /// Call `f(j)` for every particle `j ≠ i` with `|x_i − x_j|² < (2·max(reach_i, reach_j))²`
+    /// (the pairs of [`NeighbourLists::build`]), testing the candidates of each cell from the
+    /// levels' own copies in grid order (contiguous reads) instead of through their indices;
+    /// the same test on the same values, so the same pairs as [`Self::for_each_candidate`].
     #[inline]
-    fn for_each_candidate(&self, xi: &Vector<D>, ri: f64, mut f: impl FnMut(usize)) {
+    fn for_each_pair(&self, i: usize, x: &[Vector<D>], reach: &[f64], mut f: impl FnMut(u32)) {
+        let (xi, ri) = (&x[i], reach[i]);
+        let i32 = i as u32;
         for lv in &self.grids {
             let radius = (2.0 * ri).max(lv.cell);
-            match &lv.members {
-                None => lv.grid.for_each_candidate(xi, radius, &mut f),
-                Some(m) => lv.grid.for_each_candidate(xi, radius, |l| f(m[l] as usize)),
-            }
+            lv.grid.for_each_candidate_range(xi, radius, |range| {
+                let ids = &lv.id[range.clone()];
+                let xs = &lv.x[range.clone()];
+                let rs = &lv.reach[range];
+                for ((&j, xj), &rj) in ids.iter().zip(xs).zip(rs) {
+                    let lim = 2.0 * ri.max(rj);
+                    if (xi - xj).norm_squared() < lim * lim && j != i32 {
+                        f(j);
+                    }
+                }
+            });
         }
         for &j in &self.flat {
-            f(j as usize);
+            let lim = 2.0 * ri.max(reach[j as usize]);
+            if j != i32 && (xi - x[j as usize]).norm_squared() < lim * lim {
+                f(j);
+            }
         }
     }
 }
@@ -356,18 +411,8 @@ impl NeighbourLists {
                 let mut counts = Vec::with_capacity(CHUNK);
                 let mut buf: Vec<u32> = Vec::with_capacity(CHUNK * 40);
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let xi = &x[i];
-                    let ri = reach[i];
                     let start = buf.len();
-                    let mut test = |j: usize| {
-                        if j != i {
-                            let lim = 2.0 * ri.max(reach[j]);
-                            if (xi - x[j]).norm_squared() < lim * lim {
-                                buf.push(j as u32);
-                            }
-                        }
-                    };
-                    levels.for_each_candidate(xi, ri, &mut test);
+                    levels.for_each_pair(i, x, reach, |j| buf.push(j));
                     let row = &mut buf[start..];
                     row.sort_unstable();
                     // a large-h particle can be found both in a cell and on the large list

@@ -192,3 +192,65 @@ fn closed_ends_hold_still_water_in_1d() {
     assert!(vmax < 0.01, "spurious speed {vmax}");
     assert!(worst < 0.01, "depth error {worst}");
 }
+
+/// Every step names the particle whose condition set its Δt: on the Parma dam break (walls,
+/// no bed) the Courant-limited steps name the particle with the smallest `h/(|v| + c)` at
+/// the step's start, with its position, depth, speed and `h`; wall-limited steps name one
+/// too, and the other limits none. A slowed-down run's progress events show this.
+#[test]
+fn each_step_names_the_particle_that_set_its_time_step() {
+    use spate_sph::TimeStepLimit;
+    let s = scene("parma-dam-break-2d");
+    let mut run = build2(&s);
+    let (g, rho_w, cfl) = {
+        let p = run.solver.params();
+        (p.g, p.rho_w, p.courant)
+    };
+    let mut seen = std::collections::BTreeMap::<String, u32>::new();
+    for _ in 0..40 {
+        let f = &run.state.fluid;
+        let (want, lim) = (0..f.len())
+            .map(|i| {
+                let c = (g * f.rho[i] / rho_w).sqrt();
+                (i, f.h[i] / (f.v[i].norm() + c))
+            })
+            .fold(
+                (usize::MAX, f64::INFINITY),
+                |a, b| if b.1 < a.1 { b } else { a },
+            );
+        let before = (
+            f.id[want],
+            f.x[want],
+            f.rho[want] / rho_w,
+            f.v[want].norm(),
+            f.h[want],
+        );
+        let rep = run.solver.step(&mut run.state).expect("step");
+        *seen.entry(format!("{:?}", rep.dt_limit)).or_default() += 1;
+        match rep.dt_limit {
+            TimeStepLimit::Courant => {
+                let l = rep
+                    .dt_limiter
+                    .as_ref()
+                    .expect("a Courant step names its particle");
+                assert_eq!(l.id, before.0);
+                assert_eq!(l.position, vec![before.1[0], before.1[1]]);
+                assert_eq!((l.depth, l.speed, l.h), (before.2, before.3, before.4));
+                if rep.output.is_none() {
+                    assert!((rep.dt - cfl * lim).abs() <= 1e-12 * rep.dt, "{rep:?}");
+                }
+            }
+            TimeStepLimit::Wall => {
+                assert!(
+                    rep.dt_limiter.is_some(),
+                    "a wall-limited step names its particle"
+                );
+            }
+            _ => assert!(rep.dt_limiter.is_none(), "{rep:?}"),
+        }
+    }
+    assert!(
+        seen.contains_key("Courant"),
+        "no Courant-limited step in 40: {seen:?}"
+    );
+}

@@ -38,7 +38,7 @@ pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{BedBalance, Params, Stabilisation};
 pub use refine::{Refinement, RefinementLog};
-pub use solver::{bed_elevation_at, NumericalError, Solver, StepReport, TimeStepLimit};
+pub use solver::{bed_elevation_at, DtLimiter, NumericalError, Solver, StepReport, TimeStepLimit};
 pub use stage::{NoObserver, Stage, StageLog, StageObserver};
 pub use state::{BottomParticles, Fluid, MassLedger, Matrix, RemovalCause, State, Vector};
 pub use walls::{keep_in_front, GhostMass, WallShape, Walls};

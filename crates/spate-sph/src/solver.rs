@@ -94,6 +94,24 @@ pub enum TimeStepLimit {
     Fixed,
 }
 
+/// The fluid particle whose condition set a step's Δt ([`TimeStepLimit::Courant`] or
+/// [`TimeStepLimit::Wall`]), as it was at the step's start: where a run that has slowed down
+/// spends its steps (a fast jet, a near-dry particle with a tiny `h`, a particle pressed
+/// against a wall).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DtLimiter {
+    /// The particle's id (stable across steps, splits keep the mother's elsewhere).
+    pub id: u64,
+    /// Its position, m (`D` values).
+    pub position: Vec<f64>,
+    /// Its depth `ρ/ρ_w`, m.
+    pub depth: f64,
+    /// Its speed `|v|`, m/s.
+    pub speed: f64,
+    /// Its smoothing length, m.
+    pub h: f64,
+}
+
 /// What one step did (for progress events and diagnostics).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepReport {
@@ -101,6 +119,8 @@ pub struct StepReport {
     pub dt: f64,
     /// The condition that set it.
     pub dt_limit: TimeStepLimit,
+    /// The particle whose condition it was (`None` for the other limits).
+    pub dt_limiter: Option<DtLimiter>,
     /// Whether this step ran the Newton–Raphson depth solve.
     pub newton_raphson: bool,
     /// Largest number of Newton–Raphson iterations a particle needed.
@@ -735,6 +755,18 @@ fn step_impl<const D: usize>(
         });
     }
 
+    let dt_limiter = matches!(dt_limit, TimeStepLimit::Courant | TimeStepLimit::Wall).then(|| {
+        let f = &st.fluid;
+        let li = limiter.min(f.len() - 1);
+        DtLimiter {
+            id: f.id[li],
+            position: position_vec(&f.x[li]),
+            depth: f.rho[li] / p.rho_w,
+            speed: f.v[li].norm(),
+            h: f.h[li],
+        }
+    });
+
     // ---- 2. accelerations and continuity rate at level n -----------------------------
     obs.enter(Stage::Neighbours);
     if !sc
@@ -943,6 +975,7 @@ fn step_impl<const D: usize>(
     let mut report = StepReport {
         dt,
         dt_limit,
+        dt_limiter,
         newton_raphson: nr,
         nr_max_iterations: nr_max,
         nr_not_converged: nr_fail,

@@ -136,6 +136,34 @@ fn log_events_carry_the_contract_fields() {
     ] {
         assert!(p[k].is_number(), "progress.{k} in {p}");
     }
+    // what set the time step, and where (a Courant- or wall-limited step names its particle)
+    let mut named = 0;
+    for p in ev.iter().filter(|e| e["event"] == "progress") {
+        let limit = p["dt_limit"]
+            .as_str()
+            .unwrap_or_else(|| panic!("progress.dt_limit in {p}"));
+        assert!(
+            p["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("dt set by the")),
+            "{p}"
+        );
+        if limit == "Courant" || limit == "wall" {
+            assert!(
+                p["limiter_id"].is_number() && p["limiter_position"].is_string(),
+                "{p}"
+            );
+            assert!(
+                p["limiter_depth"].is_number() && p["limiter_speed"].is_number(),
+                "{p}"
+            );
+            named += 1;
+        }
+    }
+    assert!(
+        named > 0,
+        "no progress event names the particle that set dt"
+    );
     let c = ev
         .iter()
         .find(|e| e["event"] == "checkpoint")

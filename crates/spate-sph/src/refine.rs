@@ -577,6 +577,23 @@ pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize) -> GhostMass {
 /// in front of every wall (see [`split`]).
 const WALL_CLEARANCE: f64 = 2.0;
 
+/// Largest ratio of the wall ghosts' part of a particle's summation density to its
+/// neighbours' part in the scatter solve.
+///
+/// For a particle at a distance `δ` well under the ghost row spacing `ℓ` from a wall, both
+/// ghosts through each virtual particle lie on the wall (at `2δ` and `4δ`), inside its kernel
+/// core, and their part of `ρ_i` grows like `ρ_i` itself (mass `∝ h0/h`, kernel `∝ 1/h²`) with
+/// a gain of about `2·Δv/h0`. Split daughters have a smaller `h0` than the lattice the walls'
+/// `Δv` was laid out for, the gain exceeds 1, and the fixed point of a daughter pressed on a
+/// wall runs away to the density cap: on the CADAM bend with splitting, daughters sliding
+/// along the 45° wall 1.4 mm off it reached 8–150 m of depth at t = 2.04–2.10 s and held Δt
+/// at 2e-5–2e-4 s. The neighbours' part does not depend on `h_i` in the scatter form, so a
+/// cap relative to it bounds the fixed point. The raised density near a wall is also what
+/// holds particles off it (the ghosts carry the particle's own depth): a cap of 2 let the
+/// coarse Parma daughters reach the side walls (379 steps to 1.2 s instead of 160, 2,925
+/// drifts turned back); 6 keeps them 2.9 mm off (167 steps, none turned back).
+const GHOST_DENSITY_CAP: f64 = 6.0;
+
 /// Margin on `h` kept in the neighbour lists of the scatter solve.
 const REACH_MARGIN: f64 = 1.25;
 
@@ -644,9 +661,18 @@ pub fn scatter_density<const D: usize>(
                 }
                 if let Some((wl, grid)) = walls {
                     let m0 = ghost_base_mass(fr, i);
+                    let (fluid, own) = (s, fr.mass[i] * w0::<D>(hi));
+                    let mut ghosts = 0.0;
                     wl.for_each_ghost(grid, &xi, &fr.v[i], hi, fr.h0[i], m0, coef, |r, _, mg| {
-                        s += mg * w::<D>(r.norm(), hi);
+                        let c = mg * w::<D>(r.norm(), hi);
+                        s += c;
+                        ghosts += c;
                     });
+                    // the ghosts' share is bounded by the neighbours' (see GHOST_DENSITY_CAP)
+                    let cap = GHOST_DENSITY_CAP * (fluid - own);
+                    if ghosts > cap {
+                        s = fluid + cap;
+                    }
                 }
                 if let Some((ob, og)) = open {
                     ob.for_each_near(og, &xi, hi, |b, _, r2| {

@@ -677,6 +677,7 @@ fn step_impl<const D: usize>(
     if let Some((wl, grid)) = wall_parts(sc, st) {
         // wall limit 0.5·|r|²/|v·r| over the ghosts (SCHEME.md §14 item 2, corrected)
         let f = &st.fluid;
+        let refined = p.refinement.is_some();
         let (wdt, wi) = (0..f.len())
             .into_par_iter()
             .with_min_len(PAR_GRAIN)
@@ -690,8 +691,19 @@ fn step_impl<const D: usize>(
                     f.h0[i],
                     ghost_mass(p, f, i),
                     p.h_coefficient,
-                    |r, _, _| {
-                        let vr = f.v[i].dot(&r).abs();
+                    |r, vg, _| {
+                        // refined runs: the approach speed of the particle and its ghost, whose
+                        // velocity differs only in its normal part. The reference's `v_i·r`
+                        // counts a particle sliding along the wall past a virtual particle
+                        // (r is a point reflection through it) as approaching the wall: with
+                        // the daughters' ghosts held on the wall this capped Δt at ~3e-4 s on
+                        // the CADAM bend, and with the ghost density cap alone Parma with
+                        // splitting took 1,712 steps to 1.5 s (510 with this limit)
+                        let vr = if refined {
+                            (f.v[i] - vg).dot(&r).abs()
+                        } else {
+                            f.v[i].dot(&r).abs()
+                        };
                         if vr > 0.0 {
                             lim = lim.min(0.5 * r.norm_squared() / vr);
                         }

@@ -351,3 +351,55 @@ fn a_daughters_wall_ghosts_carry_the_fluid_they_mirror() {
         }
     }
 }
+
+/// Issue 10, the CADAM bend with splitting: a sheet of third-generation daughters
+/// (`h0 = 0.9³ · 1.2 · 0.0495 m`, the walls' `Δv = 0.02475 m` laid out for the unsplit
+/// lattice) sliding 1.4 mm off a wall. Both ghosts through each virtual particle lie on the
+/// wall, inside the kernel core, and without a bound their part of the summation density
+/// grows faster than the density itself: the scatter solve ran away to the density cap
+/// (100 × ρ0: 8–150 m deep in a 2 cm sheet). The ghosts' part is now at most
+/// `GHOST_DENSITY_CAP` (6) times the neighbours'.
+#[test]
+fn daughters_pressed_on_a_wall_keep_a_bounded_density() {
+    use spate_sph::neighbours::CellGrid;
+    use spate_sph::Walls;
+    let dv = 0.02475;
+    let mut walls = Walls::<2>::default();
+    for k in -40..=40 {
+        walls.push(
+            Vector::<2>::new(k as f64 * dv, 0.0),
+            Vector::<2>::new(0.0, 1.0),
+            dv,
+        );
+    }
+    let h0 = 0.9f64.powi(3) * 1.2 * 0.0495;
+    let (s, rho0) = (0.01, 20.0); // a 2 cm sheet of daughters 1 cm apart along the wall
+    let mut f = Fluid::<2>::default();
+    for k in -20i32..=20 {
+        let x = Vector::<2>::new(f64::from(k) * s, 0.0014);
+        f.push_particle(
+            (k + 100) as u64,
+            x,
+            Vector::zeros(),
+            Vector::zeros(),
+            rho0 * s * s,
+            rho0,
+            h0,
+        );
+    }
+    let grid = CellGrid::build(&walls.x, 2.0 * h0);
+    let start = vec![rho0; f.len()];
+    let (_, passes, _) =
+        scatter_density(&mut f, &start, Some((&walls, &grid)), None, 1.2, 1e-3, 50);
+    let worst = f.rho.iter().map(|r| r / rho0).fold(0.0, f64::max);
+    eprintln!(
+        "daughters on a wall: largest ρ/ρ0 {worst:.3} after {passes} passes, h {:.4e} .. {:.4e}",
+        f.h.iter().cloned().fold(f64::INFINITY, f64::min),
+        f.h.iter().cloned().fold(0.0, f64::max)
+    );
+    assert!(f.rho.iter().all(|r| r.is_finite()));
+    assert!(
+        worst < 10.0,
+        "summation density ran away at the wall: ρ/ρ0 up to {worst}"
+    );
+}

@@ -589,10 +589,14 @@ const WALL_CLEARANCE: f64 = 2.0;
 /// along the 45° wall 1.4 mm off it reached 8–150 m of depth at t = 2.04–2.10 s and held Δt
 /// at 2e-5–2e-4 s. The neighbours' part does not depend on `h_i` in the scatter form, so a
 /// cap relative to it bounds the fixed point. The raised density near a wall is also what
-/// holds particles off it (the ghosts carry the particle's own depth): a cap of 2 let the
-/// coarse Parma daughters reach the side walls (379 steps to 1.2 s instead of 160, 2,925
-/// drifts turned back); 6 keeps them 2.9 mm off (167 steps, none turned back).
-const GHOST_DENSITY_CAP: f64 = 6.0;
+/// holds particles off it (the ghosts carry the particle's own depth). Measured with the
+/// refined wall limit (2026-12-18): a cap of 2 let the coarse Parma daughters reach the side
+/// walls (379 steps to 1.2 s instead of 160, 2,925 drifts turned back at a wall); with 6, 10
+/// and 20 they stay 2.9, 3.6 and 3.6 mm off (165–167 steps, none turned back, deepest 0.192,
+/// 0.192, 0.253 m); Parma with splitting to 5.01 s turns 1,549, 626 and 121 drifts back
+/// (77 without a cap) in 1,130, 1,119 and 1,102 steps (1,071); CADAM with splitting reaches
+/// 2.3 s in 735–741 steps with any of them (2,570 without). 10 is the middle.
+const GHOST_DENSITY_CAP: f64 = 10.0;
 
 /// Margin on `h` kept in the neighbour lists of the scatter solve.
 const REACH_MARGIN: f64 = 1.25;

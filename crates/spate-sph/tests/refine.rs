@@ -358,7 +358,7 @@ fn a_daughters_wall_ghosts_carry_the_fluid_they_mirror() {
 /// wall, inside the kernel core, and without a bound their part of the summation density
 /// grows faster than the density itself: the scatter solve ran away to the density cap
 /// (100 × ρ0: 8–150 m deep in a 2 cm sheet). The ghosts' part is now at most
-/// `GHOST_DENSITY_CAP` (6) times the neighbours'.
+/// `GHOST_DENSITY_CAP` (10) times the neighbours'.
 #[test]
 fn daughters_pressed_on_a_wall_keep_a_bounded_density() {
     use spate_sph::neighbours::CellGrid;

@@ -224,11 +224,11 @@ impl<const D: usize> Level<D> {
     fn new(
         x: &[Vector<D>],
         reach: &[f64],
-        members: Option<Vec<u32>>,
+        members: Option<&[u32]>,
         cell: f64,
         grid: CellGrid<D>,
     ) -> Self {
-        let id: Vec<u32> = match &members {
+        let id: Vec<u32> = match members {
             None => grid.order().to_vec(),
             Some(m) => grid.order().par_iter().map(|&l| m[l as usize]).collect(),
         };
@@ -333,7 +333,7 @@ impl<const D: usize> Levels<D> {
                 .map(|&j| x[j as usize])
                 .collect();
             let grid = CellGrid::build_preferring(&pos, cell * CELL_OF_RADIUS, cell);
-            grids.push(Level::new(x, reach, Some(members), cell, grid));
+            grids.push(Level::new(x, reach, Some(&members), cell, grid));
         }
         flat.sort_unstable();
         Levels { grids, flat }

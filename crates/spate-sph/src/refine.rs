@@ -654,7 +654,8 @@ pub fn scatter_density<const D: usize>(
                 }
                 let xi = fr.x[i];
                 let hi = hr[i];
-                let mut s = fr.mass[i] * w0::<D>(hi);
+                let own = fr.mass[i] * w0::<D>(hi);
+                let mut s = own;
                 for &j in l.of(i) {
                     let j = j as usize;
                     let hj = hr[j];
@@ -665,7 +666,7 @@ pub fn scatter_density<const D: usize>(
                 }
                 if let Some((wl, grid)) = walls {
                     let m0 = ghost_base_mass(fr, i);
-                    let (fluid, own) = (s, fr.mass[i] * w0::<D>(hi));
+                    let fluid = s;
                     let mut ghosts = 0.0;
                     wl.for_each_ghost(grid, &xi, &fr.v[i], hi, fr.h0[i], m0, coef, |r, _, mg| {
                         let c = mg * w::<D>(r.norm(), hi);

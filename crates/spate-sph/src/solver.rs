@@ -94,13 +94,26 @@ pub enum TimeStepLimit {
     Fixed,
 }
 
+impl TimeStepLimit {
+    /// The limit's name in progress events (`dt_limit`) and their message.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeStepLimit::Courant => "Courant",
+            TimeStepLimit::Wall => "wall",
+            TimeStepLimit::OpenBoundary => "open-boundary Courant",
+            TimeStepLimit::Maximum => "maximum time step",
+            TimeStepLimit::Fixed => "fixed time step",
+        }
+    }
+}
+
 /// The fluid particle whose condition set a step's Δt ([`TimeStepLimit::Courant`] or
 /// [`TimeStepLimit::Wall`]), as it was at the step's start: where a run that has slowed down
 /// spends its steps (a fast jet, a near-dry particle with a tiny `h`, a particle pressed
 /// against a wall).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DtLimiter {
-    /// The particle's id (stable across steps, splits keep the mother's elsewhere).
+    /// The particle's id (stable across steps; split daughters and merged particles get new ones).
     pub id: u64,
     /// Its position, m (`D` values).
     pub position: Vec<f64>,

@@ -257,15 +257,7 @@ fn ghost_depth_error(
     dv: f64,
 ) -> f64 {
     use spate_sph::neighbours::CellGrid;
-    use spate_sph::walls::Walls;
-    let mut walls = Walls::<2>::default();
-    for k in -200..=200 {
-        walls.push(
-            Vector::<2>::new(k as f64 * dv, 0.0),
-            Vector::<2>::new(0.0, 1.0),
-            dv,
-        );
-    }
+    let walls = flat_wall(dv, 200);
     let grid = CellGrid::build(&walls.x, 2.0 * h);
     // over one wall spacing of tangential positions (the ghosts follow the particle)
     let (nt, ng) = (8, 400);
@@ -362,16 +354,8 @@ fn a_daughters_wall_ghosts_carry_the_fluid_they_mirror() {
 #[test]
 fn daughters_pressed_on_a_wall_keep_a_bounded_density() {
     use spate_sph::neighbours::CellGrid;
-    use spate_sph::Walls;
     let dv = 0.02475;
-    let mut walls = Walls::<2>::default();
-    for k in -40..=40 {
-        walls.push(
-            Vector::<2>::new(k as f64 * dv, 0.0),
-            Vector::<2>::new(0.0, 1.0),
-            dv,
-        );
-    }
+    let walls = flat_wall(dv, 40);
     let h0 = 0.9f64.powi(3) * 1.2 * 0.0495;
     let (s, rho0) = (0.01, 20.0); // a 2 cm sheet of daughters 1 cm apart along the wall
     let mut f = Fluid::<2>::default();
@@ -402,4 +386,18 @@ fn daughters_pressed_on_a_wall_keep_a_bounded_density() {
         worst < 10.0,
         "summation density ran away at the wall: ρ/ρ0 up to {worst}"
     );
+}
+
+/// A straight wall along `y = 0` facing `+y`: virtual particles `dv` apart at
+/// `x = k·dv`, `k = −half..=half`.
+fn flat_wall(dv: f64, half: i32) -> spate_sph::Walls<2> {
+    let mut walls = spate_sph::Walls::<2>::default();
+    for k in -half..=half {
+        walls.push(
+            Vector::<2>::new(f64::from(k) * dv, 0.0),
+            Vector::<2>::new(0.0, 1.0),
+            dv,
+        );
+    }
+    walls
 }

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use spate_checkpoint::{CheckpointError, CheckpointMeta, CheckpointStore, Expect};
 use spate_output::{FrameWriter, OutputError};
 use spate_scene::{Run, Scene, Simulation};
-use spate_sph::{Solver, State, StepReport, TimeStepLimit};
+use spate_sph::{Solver, State, StepReport};
 use tracing::{error, info, warn};
 
 use crate::events::{self, JsonLines, EVENT_TARGET as EV};
@@ -925,30 +925,26 @@ impl<'a, const D: usize> Driver<'a, D> {
             flows.push_str(&format!(", {splits} splits, {merges} merges so far"));
         }
         // what set the last step's Δt, and where: the first thing to look at when a run slows
-        let dt_limit = time_step_limit_name(report.dt_limit);
-        let lim = report.dt_limiter.clone().unwrap_or_default();
-        let limiter = if report.dt_limiter.is_some() {
-            let at: Vec<String> = lim.position.iter().map(|c| format!("{c:.3}")).collect();
-            format!(
-                ", dt set by the {dt_limit} limit of particle {} at ({}) m (depth {:.3e} m, speed {:.3} m/s, h {:.3e} m)",
-                lim.id,
-                at.join(", "),
-                lim.depth,
-                lim.speed,
-                lim.h
-            )
-        } else {
-            format!(", dt set by the {dt_limit} limit")
-        };
-        flows.push_str(&limiter);
-        let limiter_id = report.dt_limiter.as_ref().map(|l| l.id);
-        let limiter_position = report
-            .dt_limiter
-            .as_ref()
-            .map(|l| format!("{:?}", l.position));
+        let dt_limit = report.dt_limit.name();
+        let lim = report.dt_limiter.as_ref();
+        flows.push_str(&match lim {
+            Some(l) => {
+                let at: Vec<String> = l.position.iter().map(|c| format!("{c:.3}")).collect();
+                format!(
+                    ", dt set by the {dt_limit} limit of particle {} at ({}) m (depth {:.3e} m, speed {:.3} m/s, h {:.3e} m)",
+                    l.id,
+                    at.join(", "),
+                    l.depth,
+                    l.speed,
+                    l.h
+                )
+            }
+            None => format!(", dt set by the {dt_limit} limit"),
+        });
+        let limiter_position = lim.map(|l| format!("{:?}", l.position));
         info!(target: EV, event = "progress", step = state.step, time = state.time, end_time, dt,
-            dt_limit, limiter_id, limiter_position, limiter_depth = report.dt_limiter.as_ref().map(|l| l.depth),
-            limiter_speed = report.dt_limiter.as_ref().map(|l| l.speed),
+            dt_limit, limiter_id = lim.map(|l| l.id), limiter_position,
+            limiter_depth = lim.map(|l| l.depth), limiter_speed = lim.map(|l| l.speed),
             particles = particles as u64, mass, removed_mass = state.ledger.removed_mass(),
             entered_mass, left_mass, splits, merges, refinement_residual,
             rate, steps_per_s = dsteps as f64 / wall, eta_s, budget_left_s,
@@ -1105,16 +1101,5 @@ impl<'a, const D: usize> Driver<'a, D> {
             }
         }
         Ok(())
-    }
-}
-
-/// The name of a time-step limit in progress events (`dt_limit`) and their message.
-pub fn time_step_limit_name(limit: TimeStepLimit) -> &'static str {
-    match limit {
-        TimeStepLimit::Courant => "Courant",
-        TimeStepLimit::Wall => "wall",
-        TimeStepLimit::OpenBoundary => "open-boundary Courant",
-        TimeStepLimit::Maximum => "maximum time step",
-        TimeStepLimit::Fixed => "fixed time step",
     }
 }

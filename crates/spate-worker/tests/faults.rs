@@ -26,13 +26,18 @@ fn expect_for(scene_name: &str) -> Expect {
     Expect::new(hash, tag)
 }
 
-/// Runs `scene_name` in `dir` and stops it with SIGTERM after `ms`; expects exit 75.
-fn run_and_stop(scene_name: &str, dir: &Path, extra: &[&str], ms: u64) {
+/// The scene of the tests that stop a run part-way (long enough not to end first).
+const STOPPABLE: &str = "wet-1d-stoppable";
+
+/// Runs `scene_name` in `dir`, stops it with SIGTERM once it has written `checkpoints`
+/// durable checkpoints, and expects exit 75.
+fn run_and_stop(scene_name: &str, dir: &Path, extra: &[&str], checkpoints: usize) {
     let mut c = cmd(scene_name, dir, extra);
     c.stdout(Stdio::null());
-    let child = c.spawn().expect("spawn");
-    std::thread::sleep(Duration::from_millis(ms));
-    signal(&child, libc::SIGTERM);
+    let mut child = c.spawn().expect("spawn");
+    signal_when(&mut child, libc::SIGTERM, "the checkpoints", || {
+        durable_checkpoints(dir) >= checkpoints
+    });
     let o = child.wait_with_output().expect("wait");
     assert_eq!(
         o.status.code(),
@@ -147,15 +152,15 @@ fn run_with_fsize_limit(scene_name: &str, dir: &Path, extra: &[&str], limit: u64
 
 #[test]
 fn full_disk_gives_exit_74_and_keeps_old_checkpoints() {
-    let want = reference("wet-1d", &[]);
+    let want = reference(STOPPABLE, &[]);
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path().join("run");
-    run_and_stop("wet-1d", &dir, &["--checkpoint-every-sim", "5"], 80);
+    run_and_stop(STOPPABLE, &dir, &["--checkpoint-every-sim", "5"], 1);
     let before = checkpoint_files(&dir);
     assert!(!before.is_empty());
-    // every checkpoint of this scene is ~26 kB: a 16 kB limit makes the next one fail
+    // every checkpoint of this scene is ~100 kB: a 64 kB limit makes the next one fail
     let (code, err) =
-        run_with_fsize_limit("wet-1d", &dir, &["--checkpoint-every", "0s"], 16 * 1024);
+        run_with_fsize_limit(STOPPABLE, &dir, &["--checkpoint-every", "0s"], 64 * 1024);
     assert_eq!(code, 74, "{err}");
     assert!(err.contains("File too large"), "{err}");
     assert!(
@@ -169,18 +174,18 @@ fn full_disk_gives_exit_74_and_keeps_old_checkpoints() {
     );
     // a fresh run on a full disk fails the same way
     let fresh = tmp.path().join("fresh");
-    let (code, err) = run_with_fsize_limit("wet-1d", &fresh, &[], 4 * 1024);
+    let (code, err) = run_with_fsize_limit(STOPPABLE, &fresh, &[], 4 * 1024);
     assert_eq!(code, 74, "{err}");
     // space again: the run resumes and ends bit-identical
-    let (st, err) = output(cmd("wet-1d", &dir, &[]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &[]));
     assert_eq!(st.code(), Some(0), "{err}");
     assert_same("after full disk", &result(&dir), &want);
 }
 
-/// A run of wet-1d stopped after a few checkpoints, to damage in various ways.
+/// A run of the stoppable scene stopped after a few checkpoints, to damage in various ways.
 fn stopped_run(root: &Path) -> std::path::PathBuf {
     let dir = root.join("base");
-    run_and_stop("wet-1d", &dir, &["--checkpoint-every-sim", "2.5"], 90);
+    run_and_stop(STOPPABLE, &dir, &["--checkpoint-every-sim", "2.5"], 2);
     let n = checkpoint_files(&dir)
         .keys()
         .filter(|k| k.starts_with("ckpt-"))
@@ -207,7 +212,7 @@ fn damage_newest(dir: &Path, how: &str) -> std::path::PathBuf {
 
 #[test]
 fn damaged_newest_checkpoint_falls_back_with_a_clear_warning() {
-    let want = reference("wet-1d", &[]);
+    let want = reference(STOPPABLE, &[]);
     let tmp = tempfile::tempdir().expect("tempdir");
     let base = stopped_run(tmp.path());
     for (how, says) in [
@@ -218,7 +223,7 @@ fn damaged_newest_checkpoint_falls_back_with_a_clear_warning() {
         let dir = tmp.path().join(how);
         copy_dir(&base, &dir);
         let bad = damage_newest(&dir, how);
-        let (st, err) = output(cmd("wet-1d", &dir, &[]));
+        let (st, err) = output(cmd(STOPPABLE, &dir, &[]));
         assert_eq!(st.code(), Some(0), "{how}: {err}");
         let name = bad.display().to_string();
         assert!(
@@ -251,7 +256,7 @@ fn unloadable_foreign_and_newer_checkpoints_are_refused_with_exit_65() {
         std::fs::write(dir.join("checkpoints").join(f), b"junk").expect("write");
     }
     let before = checkpoint_files(&dir);
-    let (st, err) = output(cmd("wet-1d", &dir, &[]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &[]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(err.contains("none can be loaded"), "{err}");
     for f in &files {
@@ -268,7 +273,7 @@ fn unloadable_foreign_and_newer_checkpoints_are_refused_with_exit_65() {
     std::fs::remove_dir_all(dir.join("checkpoints")).expect("rm");
     copy_dir(&other.join("checkpoints"), &dir.join("checkpoints"));
     let before = checkpoint_files(&dir);
-    let (st, err) = output(cmd("wet-1d", &dir, &[]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &[]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(err.contains("belongs to another scene"), "{err}");
     assert_eq!(checkpoint_files(&dir), before, "nothing touched");
@@ -284,7 +289,7 @@ fn unloadable_foreign_and_newer_checkpoints_are_refused_with_exit_65() {
     let crc = crc32fast::hash(&b[..h - 4]);
     b[h - 4..h].copy_from_slice(&crc.to_le_bytes());
     std::fs::write(&p, &b).expect("write");
-    let (st, err) = output(cmd("wet-1d", &dir, &[]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &[]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(
         err.contains(&format!("format version {newer}")) && err.contains("upgrade spate"),
@@ -299,28 +304,28 @@ fn restart_modes() {
     let base = stopped_run(tmp.path());
     let before = checkpoint_files(&base);
     // 0: refuses existing checkpoints
-    let (st, err) = output(cmd("wet-1d", &base, &["--restart", "0"]));
+    let (st, err) = output(cmd(STOPPABLE, &base, &["--restart", "0"]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(err.contains("--force"), "{err}");
     assert_eq!(checkpoint_files(&base), before);
     // 1: needs a checkpoint
     let empty = tmp.path().join("empty");
-    let (st, err) = output(cmd("wet-1d", &empty, &["--restart", "1"]));
+    let (st, err) = output(cmd(STOPPABLE, &empty, &["--restart", "1"]));
     assert_eq!(st.code(), Some(65), "{err}");
     assert!(err.contains("no checkpoint"), "{err}");
     // 1: resumes from the newest
     let dir = tmp.path().join("r1");
     copy_dir(&base, &dir);
-    let (st, err) = output(cmd("wet-1d", &dir, &["--restart", "1"]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &["--restart", "1"]));
     assert_eq!(st.code(), Some(0), "{err}");
-    assert_same("restart 1", &result(&dir), &reference("wet-1d", &[]));
+    assert_same("restart 1", &result(&dir), &reference(STOPPABLE, &[]));
     // 0 --force: starts over
-    let (st, err) = output(cmd("wet-1d", &dir, &["--restart", "0", "--force"]));
+    let (st, err) = output(cmd(STOPPABLE, &dir, &["--restart", "0", "--force"]));
     assert_eq!(st.code(), Some(0), "{err}");
     assert_same(
         "restart 0 --force",
         &result(&dir),
-        &reference("wet-1d", &[]),
+        &reference(STOPPABLE, &[]),
     );
     let starts = log_events(&dir.join("log.jsonl"))
         .into_iter()

@@ -4,7 +4,6 @@
 use crate::common;
 
 use std::process::{Command, Stdio};
-use std::time::Duration;
 
 use common::*;
 use spate_jobs::{JobSpec, JobState, Store};
@@ -16,7 +15,7 @@ fn job_folder_attempts_are_recorded_in_the_manifest() {
     store.init().expect("init");
     let job = store
         .create_job(
-            &scene("wet-1d"),
+            &scene("wet-1d-stoppable"),
             JobSpec {
                 name: "wet".into(),
                 ..JobSpec::default()
@@ -32,9 +31,10 @@ fn job_folder_attempts_are_recorded_in_the_manifest() {
             .stderr(Stdio::piped());
         c
     };
-    let child = run().spawn().expect("spawn");
-    std::thread::sleep(Duration::from_millis(60));
-    signal(&child, libc::SIGUSR1);
+    let mut child = run().spawn().expect("spawn");
+    signal_when(&mut child, libc::SIGUSR1, "the start event", || {
+        start_events(job.path()) > 0
+    });
     let o = child.wait_with_output().expect("wait");
     assert_eq!(
         o.status.code(),
@@ -75,7 +75,11 @@ fn job_folder_attempts_are_recorded_in_the_manifest() {
         .as_str()
         .unwrap_or("")
         .ends_with(&ck.file));
-    assert_same("job", &result(job.path()), &reference("wet-1d", &[]));
+    assert_same(
+        "job",
+        &result(job.path()),
+        &reference("wet-1d-stoppable", &[]),
+    );
 
     // a finished job is not run again
     let (st, err) = output(run());

@@ -83,6 +83,36 @@ pub fn signal(child: &Child, sig: i32) {
     }
 }
 
+/// Sends `sig` to `child` as soon as `ready()` holds, polling every millisecond; panics
+/// (naming `what`) if the child ends first or `ready` does not hold within 60 s. Tests stop
+/// runs on an observed event rather than after a fixed sleep, which a fast machine outruns.
+pub fn signal_when(child: &mut Child, sig: i32, what: &str, ready: impl Fn() -> bool) {
+    let give_up = Instant::now() + Duration::from_secs(60);
+    while !ready() {
+        if let Some(st) = child.try_wait().expect("try_wait") {
+            panic!("the run ended ({st}) before {what}: use a longer scene");
+        }
+        assert!(Instant::now() < give_up, "no {what} within 60 s");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    signal(child, sig);
+}
+
+/// Number of durable `ckpt-*.spck` files in `dir/checkpoints`.
+pub fn durable_checkpoints(dir: &Path) -> usize {
+    std::fs::read_dir(dir.join("checkpoints"))
+        .map(|rd| {
+            rd.flatten()
+                .filter(|e| {
+                    let n = e.file_name();
+                    let n = n.to_string_lossy();
+                    n.starts_with("ckpt-") && n.ends_with(".spck")
+                })
+                .count()
+        })
+        .unwrap_or(0)
+}
+
 /// Newest `ckpt-*.spck` in `dir/checkpoints`.
 pub fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))

@@ -305,7 +305,7 @@ fn thacker_state_matches_the_hand_written_scene_to_the_bit() {
 
 #[test]
 #[ignore = "tier 2: 20 steps of the imported and the hand-written Thacker basin (11k particles)"]
-fn thacker_runs_the_same_as_the_hand_written_scene() {
+fn tier2_imported_thacker_runs_the_same_as_the_hand_written_scene() {
     let imp = import("Case1_thacker.txt");
     let mut a = d2(build_imported("thacker-run", &imp));
     let mut b = support::build2(&support::scene("thacker-2d"));
@@ -564,7 +564,7 @@ fn garbled_listings_name_the_line_the_value_and_what_was_expected() {
 
 #[test]
 #[ignore = "tier 2: 10 steps of the imported and the hand-written Okushiri scene (48k particles)"]
-fn okushiri_runs_the_same_as_the_hand_written_scene() {
+fn tier2_imported_okushiri_runs_the_same_as_the_hand_written_scene() {
     let (imp, hand) = okushiri_5488();
     let mut a = d2(build_imported("okushiri-run", &imp));
     let mut b = support::build2(&hand);
@@ -586,7 +586,7 @@ fn okushiri_runs_the_same_as_the_hand_written_scene() {
 
 #[test]
 #[ignore = "tier 2: 20 steps of the imported and the hand-written CADAM scene (2450 particles, 13k bottom particles with h_b = 0.24 m)"]
-fn cadam_runs_within_rounding_of_the_hand_written_scene() {
+fn tier2_imported_cadam_runs_within_rounding_of_the_hand_written_scene() {
     let mut imp = import("Case4_cadam.txt");
     imp.scene.refinement = None; // the hand-written scene without splitting
     let mut a = d2(build_imported("cadam-run", &imp));

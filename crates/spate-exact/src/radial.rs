@@ -1056,10 +1056,10 @@ mod tests {
 
     /// The accuracy figure quoted in the docs: relative L1 difference between N = 4000 and
     /// N = 8000 (and 2000/4000) for the two documented configurations. Heavy in debug builds:
-    /// `cargo test --release -p spate-exact -- --ignored radial_accuracy`.
+    /// `cargo test --release -p spate-exact -- --ignored radial_accuracy` (tier 2).
     #[test]
-    #[ignore]
-    fn radial_accuracy_4000_vs_8000() {
+    #[ignore = "tier 2: the radial reference at N = 2000, 4000 and 8000 (20 s)"]
+    fn tier2_radial_accuracy_4000_vs_8000() {
         for &(r0, r_max, h_out, times) in &[
             (1000.0, 2000.0, 1.0, [5.0, 15.0, 30.0]),
             (1000.0, 2000.0, 0.0, [5.0, 15.0, 30.0]),

@@ -267,7 +267,21 @@ fn describe_leak(r: &Run<2>, prev: &spate_sph::Fluid<2>, i: usize, dt: f64) -> S
 #[test]
 #[ignore = "tier 2: the full 22.5 s Okushiri run, 48,222 particles (10-25 min)"]
 fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
-    let scene = scene("okushiri-2d");
+    full_run(scene("okushiri-2d"), "okushiri-2d");
+}
+
+/// The same run and bounds with the well-balanced surface-gradient bed terms instead of the
+/// scene's `"reference"` ones, to compare the two formulations on this case (issue 11).
+#[test]
+#[ignore = "by hand: the full Okushiri run with bed_balance surface_gradient (about 2.5 times the CPU of the reference form)"]
+fn by_hand_okushiri_balanced_gauges_follow_the_measured_wave_without_leaks() {
+    let mut s = scene("okushiri-2d");
+    s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::SurfaceGradient);
+    full_run(s, "okushiri-2d balanced");
+}
+
+/// Runs `scene` (Okushiri) to its end: no leaks, exact mass, gauges against the measurement.
+fn full_run(scene: Scene, label: &str) {
     let t0 = Instant::now();
     let mut run = build2(&scene);
     let m0 = run.state.total_mass();
@@ -329,7 +343,7 @@ fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
     assert!((run.state.time - scene.time.end).abs() < 1e-9);
     let m = measured();
     eprintln!(
-        "okushiri-2d: {steps} steps in {:.0} s, {} particles at the end, {} depth solves not converged, mass {:.3} kg, removed {:.3} kg ({} particles)",
+        "{label}: {steps} steps in {:.0} s, {} particles at the end, {} depth solves not converged, mass {:.3} kg, removed {:.3} kg ({} particles)",
         wall.as_secs_f64(),
         run.state.fluid.len(),
         not_converged,
@@ -338,10 +352,10 @@ fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
         run.state.ledger.removed_count()
     );
     eprintln!(
-        "okushiri-2d: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} drifts turned back at a wall",
+        "{label}: particles across a wall: at most {leaks_max} at one step, {} distinct; {wall_returns} drifts turned back at a wall",
         leaked_ids.len()
     );
-    eprintln!("okushiri-2d: steps by the condition that set Δt: {limits:?}");
+    eprintln!("{label}: steps by the condition that set Δt: {limits:?}");
     let mut failures = Vec::new();
     for (k, (name, _)) in GAUGES.iter().enumerate() {
         let window: Vec<(f64, f64)> = series
@@ -355,7 +369,7 @@ fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
         let (p_meas, t_meas) = peak(&m, k, 22.5);
         let rel = (p_sim - p_meas) / p_meas;
         eprintln!(
-            "okushiri-2d {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s)",
+            "{label} {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s)",
             100.0 * rms,
             window.len(),
             100.0 * p_sim,
@@ -388,7 +402,7 @@ fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
         .expect("the scene has an open boundary");
     let balance = m0 + ob.entered.0 - ob.left.0 - run.state.ledger.removed_mass();
     eprintln!(
-        "okushiri-2d: mass {m0:.4} kg at t = 0, {:.4} kg in ({} particles), {:.4} kg out ({} particles, {:.4} kg of it discarded), {:.4} kg removed; {:.4} kg at the end (balance {balance:.4} kg)",
+        "{label}: mass {m0:.4} kg at t = 0, {:.4} kg in ({} particles), {:.4} kg out ({} particles, {:.4} kg of it discarded), {:.4} kg removed; {:.4} kg at the end (balance {balance:.4} kg)",
         ob.entered.0, ob.entered.1, ob.left.0, ob.left.1, ob.discarded.0,
         run.state.ledger.removed_mass(), run.state.total_mass()
     );

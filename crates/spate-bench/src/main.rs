@@ -96,6 +96,10 @@ enum Command {
         /// Folder for scene-NAME-tN.md and scene-NAME-tN.csv.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
+        /// Step without the per-stage clock, as the worker does (no stage table; its ten
+        /// getrusage calls per step weigh on scenes of a few hundred particles).
+        #[arg(long)]
+        no_stage_times: bool,
     },
 }
 
@@ -148,11 +152,13 @@ fn main() -> anyhow::Result<()> {
             threads,
             end,
             out,
+            no_stage_times,
         } => scene::run(&scene::Options {
             path,
             threads,
             end,
             out,
+            no_stage_times,
         }),
     }
 }

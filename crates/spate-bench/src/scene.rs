@@ -27,6 +27,9 @@ pub struct Options {
     pub end: Option<f64>,
     /// Folder for `scene-NAME-tN.md` and `.csv`.
     pub out: PathBuf,
+    /// Step without the per-stage clock (`Solver::step`, as the worker runs): no stage
+    /// table, and none of its ten `getrusage` calls per step, which weigh on small scenes.
+    pub no_stage_times: bool,
 }
 
 /// One recorded run of the original SWE-SPHysics Fortran on a seed case.
@@ -119,7 +122,7 @@ fn state_hash<const D: usize>(st: &spate_sph::State<D>) -> u64 {
     h
 }
 
-fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
+fn step_to_end<const D: usize>(run: &mut Run<D>, timed_stages: bool) -> anyhow::Result<Outcome> {
     let mut o = Outcome {
         particles_start: run.state.fluid.len(),
         particles_end: 0,
@@ -135,10 +138,12 @@ fn step_to_end<const D: usize>(run: &mut Run<D>) -> anyhow::Result<Outcome> {
     let clock = Stopwatch::start();
     loop {
         o.particle_steps += run.state.fluid.len() as u64;
-        let report = run
-            .solver
-            .step_observed(&mut run.state, &mut o.stages)
-            .with_context(|| format!("step {} failed", run.state.step))?;
+        let report = if timed_stages {
+            run.solver.step_observed(&mut run.state, &mut o.stages)
+        } else {
+            run.solver.step(&mut run.state)
+        }
+        .with_context(|| format!("step {} failed", run.state.step))?;
         o.steps += 1;
         o.nr_not_converged += u64::from(report.nr_not_converged);
         o.removed += u64::from(report.removed);
@@ -188,8 +193,8 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             .with_context(|| format!("cannot build the scene {}", opts.path.display()))?;
         eprintln!("  built in {:.2} s; stepping ...", built.elapsed().wall);
         match sim {
-            Simulation::D1(mut r) => step_to_end(&mut r),
-            Simulation::D2(mut r) => step_to_end(&mut r),
+            Simulation::D1(mut r) => step_to_end(&mut r, !opts.no_stage_times),
+            Simulation::D2(mut r) => step_to_end(&mut r, !opts.no_stage_times),
         }
     })?;
 
@@ -280,11 +285,16 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             FORTRAN_REFERENCES.map(|r| r.scene).join(", ")
         ),
     };
+    let stage_text = if opts.no_stage_times {
+        "(not measured: --no-stage-times)\n".to_string()
+    } else {
+        st.to_text()
+    };
     println!();
     print!("{}", summary.to_text());
     println!();
     println!("Time per stage:");
-    print!("{}", st.to_text());
+    print!("{stage_text}");
     println!();
     print!("{notes}");
 
@@ -297,7 +307,11 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         threads,
         o.t_end,
         summary.to_markdown(),
-        st.to_markdown(),
+        if opts.no_stage_times {
+            stage_text.clone()
+        } else {
+            st.to_markdown()
+        },
         notes
     );
     write_text(&opts.out.join(format!("{stem}.md")), &md)?;
@@ -337,7 +351,11 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         o.removed.to_string(),
         format!("{:016x}", o.hash),
     ];
-    row.extend(stages::csv_cells(&o.stages));
+    if opts.no_stage_times {
+        row.resize(header.len(), String::new()); // stage columns left empty: not measured
+    } else {
+        row.extend(stages::csv_cells(&o.stages));
+    }
     let header_ref: Vec<&str> = header.iter().map(String::as_str).collect();
     write_csv(&opts.out.join(format!("{stem}.csv")), &header_ref, &[row])?;
     println!(

@@ -394,6 +394,7 @@ mod tests {
             threads: Some(1),
             end: Some(-1.0),
             out: out.clone(),
+            no_stage_times: false,
         };
         assert!(run(&bad_end).is_err());
         let missing = Options {
@@ -401,6 +402,7 @@ mod tests {
             threads: Some(1),
             end: None,
             out: out.clone(),
+            no_stage_times: false,
         };
         let e = run(&missing).unwrap_err();
         assert!(format!("{e:#}").contains("no-such-scene"));
@@ -410,17 +412,43 @@ mod tests {
     fn a_short_run_writes_its_tables() {
         let jobs = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../jobs"));
         let out = std::env::temp_dir().join(format!("spate-bench-scene-{}", std::process::id()));
-        let opts = Options {
+        let mut opts = Options {
             path: jobs.join("dam-break-1d-wet.json"),
             threads: Some(1),
             end: Some(2.0),
             out: out.clone(),
+            no_stage_times: false,
         };
         run(&opts).unwrap();
         let md = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.md")).unwrap();
         assert!(md.contains("momentum") && md.contains("density"));
         let csv = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.csv")).unwrap();
         assert_eq!(csv.lines().count(), 2);
+        let timed: Vec<String> = csv
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .map(String::from)
+            .collect();
+        let hash = timed[13].clone();
+        assert!(
+            timed[14..].iter().all(|c| c.parse::<f64>().is_ok()),
+            "{csv}"
+        );
+
+        // without the stage clock: the same run (same hash), no stage table, empty stage cells
+        opts.no_stage_times = true;
+        run(&opts).unwrap();
+        let md = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.md")).unwrap();
+        assert!(md.contains("not measured: --no-stage-times") && !md.contains("momentum"));
+        let csv = std::fs::read_to_string(out.join("scene-dam-break-1d-wet-t1.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let untimed: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(header[13], "state_hash");
+        assert_eq!(untimed.len(), header.len());
+        assert_eq!(untimed[13], hash, "the clock does not change the run");
+        assert!(untimed[14..].iter().all(|c| c.is_empty()), "{csv}");
         let _ = std::fs::remove_dir_all(&out);
     }
 }

@@ -273,7 +273,7 @@ fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
 /// The same run and bounds with the well-balanced surface-gradient bed terms instead of the
 /// scene's `"reference"` ones, to compare the two formulations on this case (issue 11).
 #[test]
-#[ignore = "by hand: the full Okushiri run with bed_balance surface_gradient (about 2.5 times the CPU of the reference form)"]
+#[ignore = "by hand, known failure: the full Okushiri run with bed_balance surface_gradient; its Δt falls to 4e-5-8e-4 s at t = 14.5-15.2 s (particles at the island's shore 1.0-1.4 m deep at the h0/10 floor) and it had not finished after 80 CPU-min (2026-12-18)"]
 fn by_hand_okushiri_balanced_gauges_follow_the_measured_wave_without_leaks() {
     let mut s = scene("okushiri-2d");
     s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::SurfaceGradient);

@@ -285,10 +285,11 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
             FORTRAN_REFERENCES.map(|r| r.scene).join(", ")
         ),
     };
-    let stage_text = if opts.no_stage_times {
-        "(not measured: --no-stage-times)\n".to_string()
+    let (stage_text, stage_md) = if opts.no_stage_times {
+        let none = "(not measured: --no-stage-times)\n".to_string();
+        (none.clone(), none)
     } else {
-        st.to_text()
+        (st.to_text(), st.to_markdown())
     };
     println!();
     print!("{}", summary.to_text());
@@ -307,11 +308,7 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         threads,
         o.t_end,
         summary.to_markdown(),
-        if opts.no_stage_times {
-            stage_text.clone()
-        } else {
-            st.to_markdown()
-        },
+        stage_md,
         notes
     );
     write_text(&opts.out.join(format!("{stem}.md")), &md)?;

@@ -186,10 +186,7 @@ fn full_disk_gives_exit_74_and_keeps_old_checkpoints() {
 fn stopped_run(root: &Path) -> std::path::PathBuf {
     let dir = root.join("base");
     run_and_stop(STOPPABLE, &dir, &["--checkpoint-every-sim", "2.5"], 2);
-    let n = checkpoint_files(&dir)
-        .keys()
-        .filter(|k| k.starts_with("ckpt-"))
-        .count();
+    let n = durable_checkpoints(&dir);
     assert!(n >= 2, "need two checkpoints, have {n}");
     dir
 }

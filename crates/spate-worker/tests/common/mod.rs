@@ -98,35 +98,32 @@ pub fn signal_when(child: &mut Child, sig: i32, what: &str, ready: impl Fn() -> 
     signal(child, sig);
 }
 
-/// Number of durable `ckpt-*.spck` files in `dir/checkpoints`.
-pub fn durable_checkpoints(dir: &Path) -> usize {
-    std::fs::read_dir(dir.join("checkpoints"))
+/// The durable `ckpt-*.spck` files in `dir/checkpoints`, oldest first (names sort by step).
+pub fn durable_checkpoint_paths(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
         .map(|rd| {
             rd.flatten()
-                .filter(|e| {
-                    let n = e.file_name();
-                    let n = n.to_string_lossy();
-                    n.starts_with("ckpt-") && n.ends_with(".spck")
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".spck"))
                 })
-                .count()
+                .collect()
         })
-        .unwrap_or(0)
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Number of durable `ckpt-*.spck` files in `dir/checkpoints`.
+pub fn durable_checkpoints(dir: &Path) -> usize {
+    durable_checkpoint_paths(dir).len()
 }
 
 /// Newest `ckpt-*.spck` in `dir/checkpoints`.
 pub fn newest_checkpoint(dir: &Path) -> Option<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
-        .ok()?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".spck"))
-        })
-        .collect();
-    v.sort();
-    v.pop()
+    durable_checkpoint_paths(dir).pop()
 }
 
 /// All checkpoint files (name → bytes), temporary files included.

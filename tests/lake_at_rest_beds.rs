@@ -17,7 +17,7 @@
 use serde_json::json;
 use spate_scene::{Run, Scene, Simulation};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::Path;
 
 /// Still level (m).
 const LEVEL: f64 = 0.5;
@@ -78,15 +78,10 @@ impl Bed {
     }
 }
 
-fn dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("lake-at-rest-beds");
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Write the bed as bottom particles (spacing DX/2 over the box and one h beyond it) and
-/// return the scene.
-fn scene(bed: Bed, dim: usize, balance: &str) -> Scene {
+/// Write the bed as bottom particles (spacing DX/2 over the box and one h beyond it) into
+/// `dir` and return the scene. Each run gets its own folder: tests run in parallel, and a
+/// shared bed file could be read while another test rewrites it.
+fn scene(bed: Bed, dim: usize, balance: &str, dir: &Path) -> Scene {
     let db = 0.5 * DX;
     let hb = 1.2 * db;
     let n = ((SIDE + 4.0 * hb) / db).round() as usize;
@@ -109,7 +104,7 @@ fn scene(bed: Bed, dim: usize, balance: &str) -> Scene {
         }
     }
     let file = format!("{}-{dim}d.txt", bed.name());
-    std::fs::write(dir().join(&file), text).unwrap();
+    std::fs::write(dir.join(&file), text).unwrap();
     let dv = 0.5 * DX;
     let (walls, fluid, domain) = if dim == 1 {
         (
@@ -200,8 +195,9 @@ fn watch<const D: usize>(mut run: Run<D>, steps: usize) -> Rest {
 }
 
 fn lake(bed: Bed, dim: usize, balance: &str, steps: usize) -> Rest {
-    let s = scene(bed, dim, balance);
-    let r = match s.build(&dir()).unwrap_or_else(|e| panic!("{e}")) {
+    let dir = tempfile::tempdir().expect("a temporary folder for the bed file");
+    let s = scene(bed, dim, balance, dir.path());
+    let r = match s.build(dir.path()).unwrap_or_else(|e| panic!("{e}")) {
         Simulation::D1(r) => watch(r, steps),
         Simulation::D2(r) => watch(r, steps),
     };

@@ -9,10 +9,12 @@
 //! runs 500 steps in 1-D and 150 in 2-D with the same bounds, which the reference bed terms
 //! (`numerics.bed_balance: "reference"`) fail by orders of magnitude (checked below).
 //!
-//! Known problem (measured 2026-12-18): over the 2-D step the t = 0 mass balance stops at a
-//! residual of 1.3e-11 after its 3 000 iterations, and that error grows by a factor e every
-//! ~34 steps (9.5e-10 m/s at 150 steps, 2.6e-5 m/s at 500): the tier-2 run of 10⁴ steps is
-//! expected to fail on the step until that growth is understood.
+//! The step is sharper than the fluid's kernel (bottom particles at `h_b = 0.024 m`, fluid
+//! `h = 0.047 m`). Read at the bottom particles' scale, the t = 0 mass balance had to make
+//! masses alternate from particle to particle across it (0.15 next to 0.93 where 0.38–0.77
+//! is uniform) and a mode grew there by e every ~34 steps (1.1e-4 m/s after 600 steps); the
+//! balanced form now reads the bed at the fluid's scale, and
+//! `step_2d_600_steps_stays_at_round_off` checks that the mode is gone.
 
 use serde_json::json;
 use spate_scene::{Run, Scene, Simulation};
@@ -257,30 +259,29 @@ fn reference_bed_terms_fail_the_same_bounds() {
     }
 }
 
+/// The step grew a mode at round-off (e every ~34 steps: 9.5e-10 m/s at 150 steps, 1.1e-4 m/s
+/// at 600) while the balanced form read the bed at the bottom particles' scale; at the
+/// fluid's scale it stays at round-off.
 #[test]
-#[ignore = "tier 2: 10^4 steps on five 1-D and five 2-D lakes (about 2 minutes)"]
+fn step_2d_600_steps_stays_at_round_off() {
+    let r = lake(Bed::Step, 2, "surface_gradient", 600);
+    assert_at_rest(Bed::Step, 2, &r);
+    assert!(
+        r.speed <= 1e-10 && r.surface <= 1e-10,
+        "step 2-D: speed {:.3e} m/s, surface off by {:.3e} m after 600 steps (round-off is ~1e-13)",
+        r.speed,
+        r.surface
+    );
+}
+
+#[test]
+#[ignore = "tier 2: 10^4 steps on five 1-D and five 2-D lakes (about 8 minutes)"]
 fn tier2_lake_at_rest_five_beds_10k_steps() {
     for dim in [1, 2] {
         for bed in BEDS {
-            if dim == 2 && matches!(bed, Bed::Step) {
-                continue; // a known failure: see `by_hand_lake_at_rest_2d_step_10k_steps`
-            }
             assert_at_rest(bed, dim, &lake(bed, dim, "surface_gradient", 10_000));
         }
     }
-}
-
-/// Known failure, kept out of CI until it is fixed: over the 2-D step the t = 0 mass balance
-/// stops at a residual of 1.3e-11 and the error grows by e about every 34 steps (2.6e-5 m/s
-/// at 500 steps), so 10⁴ steps exceed the 1e-4 m/s bound. The 1-D step passes.
-#[test]
-#[ignore = "known failure, run by hand: 10^4 steps over the 2-D step"]
-fn by_hand_lake_at_rest_2d_step_10k_steps() {
-    assert_at_rest(
-        Bed::Step,
-        2,
-        &lake(Bed::Step, 2, "surface_gradient", 10_000),
-    );
 }
 
 #[test]

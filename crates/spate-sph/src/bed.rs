@@ -48,6 +48,8 @@ struct BedPoint<const D: usize> {
 #[derive(Clone, Debug, Default)]
 struct Stencil<const D: usize> {
     anchor: Option<Vector<D>>,
+    /// The kernel width the stencil was gathered for (`0`: the bottom particles' own).
+    width: f64,
     points: Vec<u32>,
 }
 
@@ -166,23 +168,45 @@ impl<const D: usize> BedSampler<D> {
     }
 
     /// The bed at every position of `x`; `None` where no bottom particle reaches.
-    pub(crate) fn sample(&mut self, x: &[Vector<D>]) -> Vec<Option<BedSample<D>>> {
+    ///
+    /// With `widths`, fluid particle `i` sees the bed through kernels at least `widths[i]`
+    /// wide: a bottom particle narrower than that is read with `h = widths[i]` instead of its
+    /// own `h_b`. The fluid cannot resolve a bed feature narrower than its own `h` (a step
+    /// sharper than the kernel makes the mass balance of a lake at rest oscillate from
+    /// particle to particle, and the balanced form then grows a mode at the step); reading
+    /// the bed at the fluid's scale removes what it cannot resolve. Where every `h_b` is at
+    /// least `widths[i]` the sums are the same bits as without.
+    pub(crate) fn sample(
+        &mut self,
+        x: &[Vector<D>],
+        widths: Option<&[f64]>,
+    ) -> Vec<Option<BedSample<D>>> {
         self.stencils.resize_with(x.len(), Stencil::default);
         let (points, grid, position_of) = (&self.points, &self.grid, &self.position_of);
         let (reach, margin) = (self.reach, self.margin);
+        let h_b_max = 0.5 * reach;
         let dplus2 = (D + 2) as f64;
         type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
         x.par_iter()
             .zip(self.stencils.par_iter_mut())
+            .enumerate()
             .with_min_len(PAR_GRAIN)
-            .map_init(Vec::<Hit<D>>::new, |hits, (xi, stencil)| {
-                let moved = stencil
-                    .anchor
-                    .is_none_or(|a| (xi - a).norm_squared() >= margin * margin);
+            .map_init(Vec::<Hit<D>>::new, |hits, (i, (xi, stencil))| {
+                // the width this particle reads the bed with (0: each bottom particle's own);
+                // a hair of tolerance, so a fluid h equal to h_b up to rounding changes nothing
+                let width = widths
+                    .map(|w| w[i])
+                    .filter(|&w| w > h_b_max * (1.0 + 1e-9))
+                    .unwrap_or(0.0);
+                let wide = width > 0.0;
+                let moved = stencil.width != width
+                    || stencil
+                        .anchor
+                        .is_none_or(|a| (xi - a).norm_squared() >= margin * margin);
                 if moved {
                     // every bottom particle within reach of any point within the margin (and
                     // a hair more, so rounding in the distances can never drop one)
-                    let radius = (reach + margin) * (1.0 + 1e-9);
+                    let radius = (reach.max(2.0 * width) + margin) * (1.0 + 1e-9);
                     stencil.points.clear();
                     grid.for_each_candidate(xi, radius, |k| {
                         if (xi - points[position_of[k] as usize].x).norm_squared() < radius * radius
@@ -193,13 +217,38 @@ impl<const D: usize> BedSampler<D> {
                     // the grid visits cells, the sums want the one global order
                     stencil.points.sort_unstable();
                     stencil.anchor = Some(*xi);
+                    stencil.width = width;
                 }
+                let widened = wide.then(|| {
+                    (
+                        width,
+                        4.0 * width * width,
+                        sigma::<D>() / h_pow::<D>(width),
+                        sigma::<D>() / (h_pow::<D>(width) * width),
+                        0.01 * width * width,
+                    )
+                });
+                // bottom particle `k` as this fluid particle reads it
+                let read = |k: u32| -> BedPoint<D> {
+                    let pt = points[k as usize];
+                    match widened {
+                        Some((h, support2, w_scale, dw_scale, eta2)) if pt.h < h => BedPoint {
+                            h,
+                            support2,
+                            w_scale,
+                            dw_scale,
+                            eta2,
+                            ..pt
+                        },
+                        _ => pt,
+                    }
+                };
                 hits.clear();
                 let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
                 let mut m = Matrix::<D>::zeros();
                 // one pass over the stencil; the second (gradient, Hessian) reuses the hits
                 for &k in &stencil.points {
-                    let pt = &points[k as usize];
+                    let pt = &read(k);
                     let rv = xi - pt.x;
                     let r2 = rv.norm_squared();
                     if r2 < pt.support2 {
@@ -225,7 +274,7 @@ impl<const D: usize> BedSampler<D> {
                 let mut gb = Vector::<D>::zeros();
                 let mut hess = Matrix::<D>::zeros();
                 for &(k, rv, r2, slope_over_r) in hits.iter() {
-                    let pt = &points[k as usize];
+                    let pt = &read(k);
                     let lg = l * (rv * slope_over_r);
                     let db = pt.elevation - b;
                     gb += lg * (pt.area * db);
@@ -242,5 +291,73 @@ impl<const D: usize> BedSampler<D> {
                 })
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Bottom particles on a line at spacing `db` (h_b = 1.2 db) carrying a step of 0.25 m at
+    /// x = 1.1.
+    fn step_bed(db: f64) -> BottomParticles<1> {
+        let n = (2.2 / db).round() as usize;
+        let x: Vec<Vector<1>> = (0..n)
+            .map(|i| Vector::<1>::new((i as f64 + 0.5) * db))
+            .collect();
+        BottomParticles {
+            elevation: x
+                .iter()
+                .map(|x| if x[0] > 1.1 { 0.25 } else { 0.0 })
+                .collect(),
+            manning: vec![0.0; n],
+            h: vec![1.2 * db; n],
+            area: vec![db; n],
+            x,
+        }
+    }
+
+    #[test]
+    fn a_width_no_wider_than_h_b_gives_the_same_bits_and_a_wider_one_smooths_the_step() {
+        let bot = step_bed(0.02);
+        let x: Vec<Vector<1>> = (0..40)
+            .map(|i| Vector::<1>::new(0.9 + 0.01 * i as f64))
+            .collect();
+        let mut s = BedSampler::new(&bot);
+        let own: Vec<f64> = s
+            .sample(&x, None)
+            .iter()
+            .map(|b| b.as_ref().expect("inside the bed").elevation)
+            .collect();
+        // widths equal to h_b (to rounding) change nothing
+        let same = vec![1.2 * 0.02; x.len()];
+        let again: Vec<f64> = s
+            .sample(&x, Some(&same))
+            .iter()
+            .map(|b| b.as_ref().unwrap().elevation)
+            .collect();
+        assert_eq!(own, again);
+        // at twice h_b the step spreads over twice the distance: at 0.04 from the step the
+        // own-scale bed is flat, the fluid-scale bed is not yet
+        let wide = vec![2.0 * 1.2 * 0.02; x.len()];
+        let smooth: Vec<f64> = s
+            .sample(&x, Some(&wide))
+            .iter()
+            .map(|b| b.as_ref().unwrap().elevation)
+            .collect();
+        let at = |v: &[f64], xq: f64| {
+            let k = x.iter().position(|p| (p[0] - xq).abs() < 1e-9).unwrap();
+            v[k]
+        };
+        assert_eq!(at(&own, 1.15), 0.25);
+        assert!(at(&smooth, 1.15) < 0.25 - 1e-3, "{}", at(&smooth, 1.15));
+        assert!(at(&smooth, 1.05) > 1e-3, "{}", at(&smooth, 1.05));
+        // and back at the own scale the stencils are rebuilt: the first bits again
+        let back: Vec<f64> = s
+            .sample(&x, None)
+            .iter()
+            .map(|b| b.as_ref().unwrap().elevation)
+            .collect();
+        assert_eq!(own, back);
     }
 }

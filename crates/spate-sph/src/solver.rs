@@ -393,6 +393,9 @@ struct Aux<const D: usize> {
     wave: f64,
     beta: f64,
     vol: f64,
+    /// `m g / (2 ρ_w)`, the balanced form's reference-pressure weight (one division per
+    /// particle instead of one per pair; the same operations, so the same bits).
+    half_weight: f64,
 }
 
 /// `β_i = 1/Ω_i = Dρ_i/α_i`, guarded for an isolated particle (α = 0 ⇒ Ω taken as 1).
@@ -485,7 +488,25 @@ fn init_impl<const D: usize>(
     let n = st.fluid.len();
     st.fluid.alpha.resize(n, 0.0);
     if model.bed {
-        interpolate_bed(sc, st);
+        if model.balanced {
+            // The builder set each depth from the bed at the bottom particles' own scale; the
+            // balanced form reads the bed at the fluid's scale. Keep the scene's surface:
+            // d + b is the same before and after, so a lake at rest starts flat.
+            interpolate_bed(sc, st, false);
+            let own = st.fluid.bed.clone();
+            interpolate_bed(sc, st, true);
+            let rw = p.rho_w;
+            let f = &mut st.fluid;
+            for ((rho, b), b_own) in f.rho.iter_mut().zip(&f.bed).zip(&own) {
+                if b_own != b {
+                    let depth = *rho / rw + b_own - b;
+                    // a shoreline particle the smoother bed leaves dry keeps a film
+                    *rho = depth.max(1e-3 * *rho / rw) * rw;
+                }
+            }
+        } else {
+            interpolate_bed(sc, st, false);
+        }
     }
     rebuild_open_grid(sc, st);
     // Anchor the h–ρ relation on the summation at h0: ρ0 = ρ = Σ m W(h0), h = h0. Interior
@@ -923,7 +944,7 @@ fn step_impl<const D: usize>(
     }
     if model.bed {
         obs.enter(Stage::Bed);
-        let lost = interpolate_bed(sc, st);
+        let lost = interpolate_bed(sc, st, model.balanced);
         obs.enter(Stage::Integrate);
         if !lost.is_empty() {
             let mut keep = vec![true; st.fluid.len()];
@@ -1065,6 +1086,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                 wave: c + f.v[i].norm(),
                 beta: beta::<D>(f.rho[i], f.alpha[i]),
                 vol: f.mass[i] / f.rho[i],
+                half_weight: f.mass[i] * g / (2.0 * rw),
             }
         })
         .collect();
@@ -1156,7 +1178,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                         // the pressure is −g∇η below; the pair keeps its stabilisation
                         surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
                         deficit.add(1.0, ai.k.value(r), &gi);
-                        p_ref -= (gi * bi + gj * bj) * (mj * g / (2.0 * rw));
+                        p_ref -= (gi * bi + gj * bj) * aj.half_weight;
                         acc -= (gi + gj) * (0.5 * mj * pi);
                     } else {
                         acc -=
@@ -1648,11 +1670,19 @@ pub(crate) fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
 
 /// Shepard bed elevation, Manning n, corrected bed gradient and Hessian at every fluid
 /// particle (SCHEME.md §5.2). Returns the particles no bottom particle reaches.
-fn interpolate_bed<const D: usize>(sc: &mut Scratch<D>, st: &mut State<D>) -> Vec<usize> {
+///
+/// With `fluid_scale` (the balanced form) each particle reads the bed through kernels at least
+/// its own `h0` wide ([`crate::bed::BedSampler::sample`]).
+fn interpolate_bed<const D: usize>(
+    sc: &mut Scratch<D>,
+    st: &mut State<D>,
+    fluid_scale: bool,
+) -> Vec<usize> {
     let (Some(_), Some(bed)) = (st.bottom.as_ref(), sc.bed.as_mut()) else {
         return Vec::new();
     };
-    let res = bed.sample(&st.fluid.x);
+    let widths = fluid_scale.then_some(st.fluid.h0.as_slice());
+    let res = bed.sample(&st.fluid.x, widths);
     let mut lost = Vec::new();
     let fl = &mut st.fluid;
     let n = fl.len();

@@ -20,6 +20,11 @@ use rayon::prelude::*;
 /// Stencil margin as a fraction of the bed's reach `2 h_b,max`: a stencil is rebuilt after its
 /// particle has moved this far, and holds the bottom particles within `(1 + margin)` reaches.
 const STENCIL_MARGIN: f64 = 0.25;
+/// A fluid particle reads the bed at its own scale only where its `h0` exceeds the widest
+/// `h_b` by more than this factor: a bed generated at about the fluid's spacing (the humps,
+/// where `h_b` and `h0` differ by 2e-4 from rounding the two lattices to their domains) keeps
+/// the bottom particles' own reading, and its bits.
+const FLUID_SCALE_ONSET: f64 = 1.1;
 /// Squared distance below which a bottom particle counts as under the fluid particle (no
 /// gradient term), as in the solver's pair loops.
 const COINCIDENT: f64 = 1e-24;
@@ -33,13 +38,23 @@ struct BedPoint<const D: usize> {
     area: f64,
     /// `h_b`.
     h: f64,
-    /// `4 h_b²`, the squared support radius.
+    /// The kernel constants of `h_b`.
+    reading: Reading,
+}
+
+/// The kernel constants a bottom particle is read with: those of its own `h_b`, or of the
+/// fluid particle's wider `h` (see [`BedSampler::sample`]).
+#[derive(Clone, Copy, Debug)]
+struct Reading {
+    /// The kernel's `h`.
+    h: f64,
+    /// `4 h²`, the squared support radius.
     support2: f64,
-    /// `σ_D / h_b^D`.
+    /// `σ_D / h^D`.
     w_scale: f64,
-    /// `σ_D / (h_b^D h_b)`.
+    /// `σ_D / (h^D h)`.
     dw_scale: f64,
-    /// `0.01 h_b²`, the Hessian's regularisation.
+    /// `0.01 h²`, the Hessian's regularisation.
     eta2: f64,
 }
 
@@ -104,10 +119,13 @@ impl<const D: usize> BedSampler<D> {
                     manning: bot.manning[k],
                     area: bot.area[k],
                     h,
-                    support2: 4.0 * h * h,
-                    w_scale: sigma::<D>() / h_pow::<D>(h),
-                    dw_scale: sigma::<D>() / (h_pow::<D>(h) * h),
-                    eta2: 0.01 * h * h,
+                    reading: Reading {
+                        h,
+                        support2: 4.0 * h * h,
+                        w_scale: sigma::<D>() / h_pow::<D>(h),
+                        dw_scale: sigma::<D>() / (h_pow::<D>(h) * h),
+                        eta2: 0.01 * h * h,
+                    },
                 }
             })
             .collect();
@@ -174,8 +192,9 @@ impl<const D: usize> BedSampler<D> {
     /// own `h_b`. The fluid cannot resolve a bed feature narrower than its own `h` (a step
     /// sharper than the kernel makes the mass balance of a lake at rest oscillate from
     /// particle to particle, and the balanced form then grows a mode at the step); reading
-    /// the bed at the fluid's scale removes what it cannot resolve. Where every `h_b` is at
-    /// least `widths[i]` the sums are the same bits as without.
+    /// the bed at the fluid's scale removes what it cannot resolve. Where `widths[i]` is at
+    /// most [`FLUID_SCALE_ONSET`] times the widest `h_b` the sums are the same bits as
+    /// without.
     pub(crate) fn sample(
         &mut self,
         x: &[Vector<D>],
@@ -185,18 +204,16 @@ impl<const D: usize> BedSampler<D> {
         let (points, grid, position_of) = (&self.points, &self.grid, &self.position_of);
         let (reach, margin) = (self.reach, self.margin);
         let h_b_max = 0.5 * reach;
-        let dplus2 = (D + 2) as f64;
         type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
         x.par_iter()
             .zip(self.stencils.par_iter_mut())
             .enumerate()
             .with_min_len(PAR_GRAIN)
             .map_init(Vec::<Hit<D>>::new, |hits, (i, (xi, stencil))| {
-                // the width this particle reads the bed with (0: each bottom particle's own);
-                // a hair of tolerance, so a fluid h equal to h_b up to rounding changes nothing
+                // the width this particle reads the bed with (0: each bottom particle's own)
                 let width = widths
                     .map(|w| w[i])
-                    .filter(|&w| w > h_b_max * (1.0 + 1e-9))
+                    .filter(|&w| w > FLUID_SCALE_ONSET * h_b_max)
                     .unwrap_or(0.0);
                 let wide = width > 0.0;
                 let moved = stencil.width != width
@@ -219,79 +236,88 @@ impl<const D: usize> BedSampler<D> {
                     stencil.anchor = Some(*xi);
                     stencil.width = width;
                 }
-                let widened = wide.then(|| {
-                    (
-                        width,
-                        4.0 * width * width,
-                        sigma::<D>() / h_pow::<D>(width),
-                        sigma::<D>() / (h_pow::<D>(width) * width),
-                        0.01 * width * width,
-                    )
+                // the kernel constants of a bottom particle narrower than `width`, read at it
+                let widened = wide.then(|| Reading {
+                    h: width,
+                    support2: 4.0 * width * width,
+                    w_scale: sigma::<D>() / h_pow::<D>(width),
+                    dw_scale: sigma::<D>() / (h_pow::<D>(width) * width),
+                    eta2: 0.01 * width * width,
                 });
-                // bottom particle `k` as this fluid particle reads it
-                let read = |k: u32| -> BedPoint<D> {
-                    let pt = points[k as usize];
-                    match widened {
-                        Some((h, support2, w_scale, dw_scale, eta2)) if pt.h < h => BedPoint {
-                            h,
-                            support2,
-                            w_scale,
-                            dw_scale,
-                            eta2,
-                            ..pt
-                        },
-                        _ => pt,
-                    }
-                };
-                hits.clear();
-                let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
-                let mut m = Matrix::<D>::zeros();
-                // one pass over the stencil; the second (gradient, Hessian) reuses the hits
-                for &k in &stencil.points {
-                    let pt = &read(k);
-                    let rv = xi - pt.x;
-                    let r2 = rv.norm_squared();
-                    if r2 < pt.support2 {
-                        let r = r2.sqrt();
-                        let q = r / pt.h;
-                        let vw = pt.area * w_scaled(q, pt.w_scale);
-                        s0 += vw;
-                        sb += pt.elevation * vw;
-                        sn += pt.manning * vw;
-                        if r2 >= COINCIDENT {
-                            let slope = dw_dr_scaled(q, pt.dw_scale);
-                            let grad = rv * (pt.area * slope / r);
-                            m += grad * (-rv).transpose();
-                            hits.push((k, rv, r2, slope / r));
+                match widened {
+                    Some(w) => sample_one(points, &stencil.points, xi, hits, |pt| {
+                        if pt.h < w.h {
+                            w
+                        } else {
+                            pt.reading
                         }
-                    }
+                    }),
+                    None => sample_one(points, &stencil.points, xi, hits, |pt| pt.reading),
                 }
-                if s0 <= 0.0 {
-                    return None;
-                }
-                let b = sb / s0;
-                let l = crate::solver::correction(&m).unwrap_or_else(Matrix::<D>::identity);
-                let mut gb = Vector::<D>::zeros();
-                let mut hess = Matrix::<D>::zeros();
-                for &(k, rv, r2, slope_over_r) in hits.iter() {
-                    let pt = &read(k);
-                    let lg = l * (rv * slope_over_r);
-                    let db = pt.elevation - b;
-                    gb += lg * (pt.area * db);
-                    let fk = -db * rv.dot(&lg) / (r2 + pt.eta2);
-                    hess += (rv * rv.transpose() * (dplus2 / (r2 + pt.eta2))
-                        - Matrix::<D>::identity())
-                        * (pt.area * fk);
-                }
-                Some(BedSample {
-                    elevation: b,
-                    manning: sn / s0,
-                    gradient: gb,
-                    hessian: hess,
-                })
             })
             .collect()
     }
+}
+
+/// The bed at `xi` from the bottom particles of one stencil, each read with the kernel
+/// constants `read` gives it (generic, so the reading at the bottom particles' own scale
+/// pays nothing for the other).
+#[inline(always)]
+fn sample_one<const D: usize>(
+    points: &[BedPoint<D>],
+    stencil: &[u32],
+    xi: &Vector<D>,
+    hits: &mut Vec<(u32, Vector<D>, f64, f64)>,
+    read: impl Fn(&BedPoint<D>) -> Reading,
+) -> Option<BedSample<D>> {
+    let dplus2 = (D + 2) as f64;
+    hits.clear();
+    let (mut s0, mut sb, mut sn) = (0.0, 0.0, 0.0);
+    let mut m = Matrix::<D>::zeros();
+    // one pass over the stencil; the second (gradient, Hessian) reuses the hits
+    for &k in stencil {
+        let pt = &points[k as usize];
+        let c = read(pt);
+        let rv = xi - pt.x;
+        let r2 = rv.norm_squared();
+        if r2 < c.support2 {
+            let r = r2.sqrt();
+            let q = r / c.h;
+            let vw = pt.area * w_scaled(q, c.w_scale);
+            s0 += vw;
+            sb += pt.elevation * vw;
+            sn += pt.manning * vw;
+            if r2 >= COINCIDENT {
+                let slope = dw_dr_scaled(q, c.dw_scale);
+                let grad = rv * (pt.area * slope / r);
+                m += grad * (-rv).transpose();
+                hits.push((k, rv, r2, slope / r));
+            }
+        }
+    }
+    if s0 <= 0.0 {
+        return None;
+    }
+    let b = sb / s0;
+    let l = crate::solver::correction(&m).unwrap_or_else(Matrix::<D>::identity);
+    let mut gb = Vector::<D>::zeros();
+    let mut hess = Matrix::<D>::zeros();
+    for &(k, rv, r2, slope_over_r) in hits.iter() {
+        let pt = &points[k as usize];
+        let eta2 = read(pt).eta2;
+        let lg = l * (rv * slope_over_r);
+        let db = pt.elevation - b;
+        gb += lg * (pt.area * db);
+        let fk = -db * rv.dot(&lg) / (r2 + eta2);
+        hess += (rv * rv.transpose() * (dplus2 / (r2 + eta2)) - Matrix::<D>::identity())
+            * (pt.area * fk);
+    }
+    Some(BedSample {
+        elevation: b,
+        manning: sn / s0,
+        gradient: gb,
+        hessian: hess,
+    })
 }
 
 #[cfg(test)]
@@ -329,8 +355,8 @@ mod tests {
             .iter()
             .map(|b| b.as_ref().expect("inside the bed").elevation)
             .collect();
-        // widths equal to h_b (to rounding) change nothing
-        let same = vec![1.2 * 0.02; x.len()];
+        // widths up to 10 % above h_b change nothing
+        let same = vec![1.09 * 1.2 * 0.02; x.len()];
         let again: Vec<f64> = s
             .sample(&x, Some(&same))
             .iter()

@@ -271,10 +271,13 @@ fn ritter_1d_splitting_keeps_the_front() {
         shipped.1, wide.1, split.1
     );
     assert!(split.1 < 1e-12);
-    // Measured (2026-12-18): splitting does NOT reliably move the 1-D front: 1 cm front error
-    // 23 / 39 / 8 / 23 / 33 % at 10–50 s against 55 / 43 / 37 / 33 / 31 % without, and the
-    // EMD is slightly worse (65 m against 62 m at 50 s). Only conservation and the growth of
-    // the particle count are asserted; the front is reported.
+    // Measured (2026-12-18, tenth session, both scenes closed by walls at 0 and 2000 m; the
+    // split scene had open ends before and lost water out of x = 0, EMD 11–65 m): 1 cm front
+    // error 3.6 / 8.6 % at 10 / 20 s, then thin split particles run ahead of the exact front
+    // (53 % ahead at 30 s, at the far wall from 40 s); 10 cm front 32 / 27 / 22 / 19 / 19 %
+    // short against 49 / 36 / 29 / 25 / 22 % without; EMD 1.50 / 1.94 / 2.46 / 3.12 / 3.71 m
+    // against 2.85 / 3.28 / 3.72 / 4.17 / 4.62 m without (not yet half). Only conservation
+    // and the growth of the particle count are asserted; the fronts are reported.
     for (w, s) in wide.0.iter().zip(&split.0) {
         assert!(s.particles > 3 * w.particles, "{s:?} vs {w:?}");
     }

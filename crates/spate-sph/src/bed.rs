@@ -350,27 +350,21 @@ mod tests {
             .map(|i| Vector::<1>::new(0.9 + 0.01 * i as f64))
             .collect();
         let mut s = BedSampler::new(&bot);
-        let own: Vec<f64> = s
-            .sample(&x, None)
-            .iter()
-            .map(|b| b.as_ref().expect("inside the bed").elevation)
-            .collect();
+        // the elevations at `x` read with `widths`
+        let mut elevations = |widths: Option<&[f64]>| -> Vec<f64> {
+            s.sample(&x, widths)
+                .iter()
+                .map(|b| b.as_ref().expect("inside the bed").elevation)
+                .collect()
+        };
+        let own = elevations(None);
         // widths up to 10 % above h_b change nothing
-        let same = vec![1.09 * 1.2 * 0.02; x.len()];
-        let again: Vec<f64> = s
-            .sample(&x, Some(&same))
-            .iter()
-            .map(|b| b.as_ref().unwrap().elevation)
-            .collect();
-        assert_eq!(own, again);
+        assert_eq!(own, elevations(Some(&vec![1.09 * 1.2 * 0.02; x.len()])));
         // at twice h_b the step spreads over twice the distance: at 0.04 from the step the
         // own-scale bed is flat, the fluid-scale bed is not yet
-        let wide = vec![2.0 * 1.2 * 0.02; x.len()];
-        let smooth: Vec<f64> = s
-            .sample(&x, Some(&wide))
-            .iter()
-            .map(|b| b.as_ref().unwrap().elevation)
-            .collect();
+        let smooth = elevations(Some(&vec![2.0 * 1.2 * 0.02; x.len()]));
+        // and back at the own scale the stencils are rebuilt: the first bits again
+        let back = elevations(None);
         let at = |v: &[f64], xq: f64| {
             let k = x.iter().position(|p| (p[0] - xq).abs() < 1e-9).unwrap();
             v[k]
@@ -378,12 +372,6 @@ mod tests {
         assert_eq!(at(&own, 1.15), 0.25);
         assert!(at(&smooth, 1.15) < 0.25 - 1e-3, "{}", at(&smooth, 1.15));
         assert!(at(&smooth, 1.05) > 1e-3, "{}", at(&smooth, 1.05));
-        // and back at the own scale the stencils are rebuilt: the first bits again
-        let back: Vec<f64> = s
-            .sample(&x, None)
-            .iter()
-            .map(|b| b.as_ref().unwrap().elevation)
-            .collect();
         assert_eq!(own, back);
     }
 }

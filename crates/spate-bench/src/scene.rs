@@ -135,6 +135,12 @@ fn step_to_end<const D: usize>(run: &mut Run<D>, timed_stages: bool) -> anyhow::
         stages: StageClock::default(),
         hash: 0,
     };
+    if let Some((serve, fall_back)) = run.solver.bed_lattice_cells() {
+        eprintln!(
+            "  bed lattice: {serve} cells read from the lattice, {fall_back} sum the bottom \
+             particles"
+        );
+    }
     let clock = Stopwatch::start();
     loop {
         o.particle_steps += run.state.fluid.len() as u64;

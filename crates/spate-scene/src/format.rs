@@ -115,6 +115,13 @@ pub struct Numerics {
     /// scene hash in checkpoints) of scenes without it is what it was before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bed_balance: Option<BedBalanceSpec>,
+    /// How the bed under the fluid is read: `true` (omitted) tabulates the bottom particles'
+    /// bed on a fine lattice once and reads it from there wherever that agrees with the
+    /// direct sums; `false` sums the bottom particles at every particle and step, as
+    /// SWE-SPHysics does (for comparison; several times slower on a smooth wide bed). Not
+    /// written when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bed_lattice: Option<bool>,
 }
 
 /// `numerics.bed_balance`: how still water over an uneven bed is kept still.

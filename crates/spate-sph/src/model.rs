@@ -116,6 +116,9 @@ pub struct ModelChoice {
     pub open: bool,
     /// Well-balanced surface-gradient form of the pressure and bed terms (only with a bed).
     pub balanced: bool,
+    /// The bed read from a lattice of precomputed sums where it is accurate (only with a bed;
+    /// see [`crate::Params::bed_lattice`]).
+    pub bed_lattice: bool,
 }
 
 impl ModelChoice {
@@ -133,8 +136,11 @@ impl ModelChoice {
         // `/wb=1` only for the well-balanced bed, so a checkpoint of the reference bed terms
         // (all earlier versions) is never resumed under the surface-gradient form
         let wb = if self.balanced { "/wb=1" } else { "" };
+        // `/lattice=1` only for the bed lattice, so a checkpoint of the direct bed sums (all
+        // earlier versions) is resumed with them
+        let lattice = if self.bed_lattice { "/lattice=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

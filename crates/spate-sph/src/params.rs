@@ -76,9 +76,18 @@ pub struct Params {
     /// Pressure / bed-slope discretisation when the run has a bed (no effect on a flat bed).
     #[serde(default)]
     pub bed_balance: BedBalance,
+    /// Read the bed from a lattice of precomputed direct sums where it is accurate (see
+    /// `bed.rs`, `BedLattice`) instead of summing the bottom particles at every particle and
+    /// step; `false`: always the direct sums, as SWE-SPHysics does.
+    #[serde(default = "yes")]
+    pub bed_lattice: bool,
     /// The walls' exact geometry, which every drift is checked against (empty: no walls).
     pub wall_shapes: Vec<crate::walls::WallShape>,
     /// Splitting and merging (variable resolution); `None`: no refinement code runs.
     #[serde(default)]
     pub refinement: Option<crate::refine::Refinement>,
+}
+
+fn yes() -> bool {
+    true
 }

@@ -262,6 +262,7 @@ impl<const D: usize> Solver<D> {
             balanced: state.bottom.is_some()
                 && params.stabilisation != Stabilisation::TwoShockRiemann
                 && params.bed_balance == crate::params::BedBalance::SurfaceGradient,
+            bed_lattice: state.bottom.is_some() && params.bed_lattice,
         };
         let loops = *select_any(model, D)
             .downcast::<PairLoops<D>>()
@@ -270,7 +271,10 @@ impl<const D: usize> Solver<D> {
             let h0_max = state.fluid.h0.iter().cloned().fold(0.0, f64::max);
             CellGrid::build(&w.x, 2.0 * h0_max)
         });
-        let bed = state.bottom.as_ref().map(crate::bed::BedSampler::new);
+        let bed = state
+            .bottom
+            .as_ref()
+            .map(|b| crate::bed::BedSampler::new(b, params.bed_lattice));
         Solver {
             params,
             model,
@@ -289,6 +293,12 @@ impl<const D: usize> Solver<D> {
     /// (`None` when it did not run: flat bed, reference bed terms, or a resumed state).
     pub fn mass_balance(&self) -> Option<crate::balance::MassBalance> {
         self.scratch.mass_balance
+    }
+
+    /// Cells of the bed lattice that serve readings and cells that fall back to the direct
+    /// sums (`None`: no bed, or `bed_lattice` off).
+    pub fn bed_lattice_cells(&self) -> Option<(usize, usize)> {
+        self.scratch.bed.as_ref()?.lattice_cells()
     }
 
     /// The run constants.
@@ -488,24 +498,21 @@ fn init_impl<const D: usize>(
     let n = st.fluid.len();
     st.fluid.alpha.resize(n, 0.0);
     if model.bed {
-        if model.balanced {
-            // The builder set each depth from the bed at the bottom particles' own scale; the
-            // balanced form reads the bed at the fluid's scale. Keep the scene's surface:
-            // d + b is the same before and after, so a lake at rest starts flat.
-            interpolate_bed(sc, st, false);
-            let own = st.fluid.bed.clone();
-            interpolate_bed(sc, st, true);
-            let rw = p.rho_w;
-            let f = &mut st.fluid;
-            for ((rho, b), b_own) in f.rho.iter_mut().zip(&f.bed).zip(&own) {
-                if b_own != b {
-                    let depth = *rho / rw + b_own - b;
-                    // a shoreline particle the smoother bed leaves dry keeps a film
-                    *rho = depth.max(1e-3 * *rho / rw) * rw;
-                }
+        // The builder set each depth from the bed at the bottom particles' own scale, summed
+        // directly; the run may read the bed otherwise (from the lattice, and in the balanced
+        // form at the fluid's scale). Keep the scene's surface: d + b is the same before and
+        // after, so a lake at rest starts flat.
+        interpolate_bed(sc, st, false, true);
+        let own = st.fluid.bed.clone();
+        interpolate_bed(sc, st, model.balanced, false);
+        let rw = p.rho_w;
+        let f = &mut st.fluid;
+        for ((rho, b), b_own) in f.rho.iter_mut().zip(&f.bed).zip(&own) {
+            if b_own != b {
+                let depth = *rho / rw + b_own - b;
+                // a shoreline particle the smoother bed leaves dry keeps a film
+                *rho = depth.max(1e-3 * *rho / rw) * rw;
             }
-        } else {
-            interpolate_bed(sc, st, false);
         }
     }
     rebuild_open_grid(sc, st);
@@ -944,7 +951,7 @@ fn step_impl<const D: usize>(
     }
     if model.bed {
         obs.enter(Stage::Bed);
-        let lost = interpolate_bed(sc, st, model.balanced);
+        let lost = interpolate_bed(sc, st, model.balanced, false);
         obs.enter(Stage::Integrate);
         if !lost.is_empty() {
             let mut keep = vec![true; st.fluid.len()];
@@ -1672,17 +1679,19 @@ pub(crate) fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
 /// particle (SCHEME.md §5.2). Returns the particles no bottom particle reaches.
 ///
 /// With `fluid_scale` (the balanced form) each particle reads the bed through kernels at least
-/// its own `h0` wide ([`crate::bed::BedSampler::sample`]).
+/// its own `h0` wide ([`crate::bed::BedSampler::sample`]); with `direct`, every particle sums
+/// the bottom particles (no lattice).
 fn interpolate_bed<const D: usize>(
     sc: &mut Scratch<D>,
     st: &mut State<D>,
     fluid_scale: bool,
+    direct: bool,
 ) -> Vec<usize> {
     let (Some(_), Some(bed)) = (st.bottom.as_ref(), sc.bed.as_mut()) else {
         return Vec::new();
     };
     let widths = fluid_scale.then_some(st.fluid.h0.as_slice());
-    let res = bed.sample(&st.fluid.x, widths);
+    let res = bed.sample(&st.fluid.x, widths, direct);
     let mut lost = Vec::new();
     let fl = &mut st.fluid;
     let n = fl.len();

@@ -166,6 +166,7 @@ mod tests {
             domain_min: vec![-5.0],
             domain_max: vec![125.0],
             bed_balance: Default::default(),
+            bed_lattice: true,
             wall_shapes: Vec::new(),
             refinement: None,
         };

@@ -440,29 +440,52 @@ impl<'a, const D: usize> Driver<'a, D> {
 
     fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
         let mut tag = fresh.solver.model().tag(D);
-        // Checkpoints written before `numerics.bed_balance` existed ran the reference bed
-        // terms. A scene that omits the field resumes such a checkpoint with those terms (the
-        // same bits as the run that wrote it), not with the newer balanced default.
+        // Checkpoints written before `numerics.bed_lattice` existed read the bed by direct
+        // sums, and those written before `numerics.bed_balance` existed also ran the reference
+        // bed terms. A scene that omits a field resumes such a checkpoint with what it ran
+        // (the same bits as the run that wrote it), not with the newer default.
         let mut legacy_scene: Option<Scene> = None;
-        if self.scene.numerics.bed_balance.is_none() && self.spec.restart != 0 {
-            if let Some(old) = tag.strip_suffix("/wb=1") {
-                let newest = self
-                    .store
-                    .latest()
-                    .ok()
-                    .flatten()
-                    .and_then(|e| spate_checkpoint::inspect(&e.path).ok());
-                if newest.is_some_and(|i| i.meta.model_tag == old) {
-                    warn!(
-                        "the newest checkpoint was written before the balanced bed form \
-                         (model {old}): resuming it with the reference bed terms it ran with; \
-                         a new run of this scene uses bed_balance \"surface_gradient\""
-                    );
-                    let mut s = self.scene.clone();
-                    s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference);
-                    legacy_scene = Some(s);
-                    tag = old.to_string();
+        if self.spec.restart != 0 {
+            let newest = self
+                .store
+                .latest()
+                .ok()
+                .flatten()
+                .and_then(|e| spate_checkpoint::inspect(&e.path).ok())
+                .map(|i| i.meta.model_tag);
+            let n = &self.scene.numerics;
+            let direct = tag
+                .strip_suffix("/lattice=1")
+                .filter(|_| n.bed_lattice.is_none())
+                .map(str::to_string);
+            let reference = direct
+                .as_deref()
+                .unwrap_or(&tag)
+                .strip_suffix("/wb=1")
+                .filter(|_| n.bed_balance.is_none())
+                .map(str::to_string);
+            let mut s = self.scene.clone();
+            if let Some(old) = reference.filter(|old| newest.as_ref() == Some(old)) {
+                warn!(
+                    "the newest checkpoint was written before the balanced bed form \
+                     (model {old}): resuming it with the reference bed terms it ran with; \
+                     a new run of this scene uses bed_balance \"surface_gradient\""
+                );
+                s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference);
+                if direct.is_some() {
+                    s.numerics.bed_lattice = Some(false);
                 }
+                legacy_scene = Some(s);
+                tag = old;
+            } else if let Some(old) = direct.filter(|old| newest.as_ref() == Some(old)) {
+                warn!(
+                    "the newest checkpoint was written before the bed lattice (model {old}): \
+                     resuming it with the direct bed sums it ran with; a new run of this \
+                     scene reads the bed from the lattice"
+                );
+                s.numerics.bed_lattice = Some(false);
+                legacy_scene = Some(s);
+                tag = old;
             }
         }
         let expect = Expect::new(self.hash, tag.clone());

@@ -22,9 +22,11 @@ fn expect() -> Expect {
     let path = fixture().join("scene.json");
     let mut s = spate_scene::Scene::from_path(&path).expect("scene");
     let hash = spate_scene::scene_hash(&s, &fixture()).expect("hash");
-    // 0.1.0 ran the reference bed terms (there was no `bed_balance` yet): its checkpoints carry
-    // that model's tag, and the worker resumes them with those terms
+    // 0.1.0 ran the reference bed terms with direct bed sums (there was no `bed_balance` or
+    // `bed_lattice` yet): its checkpoints carry that model's tag, and the worker resumes them
+    // with those terms
     s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference);
+    s.numerics.bed_lattice = Some(false);
     let tag = match s.build(&fixture()).expect("build") {
         spate_scene::Simulation::D1(r) => r.solver.model().tag(1),
         spate_scene::Simulation::D2(_) => panic!("the fixture is 1-D"),

@@ -247,6 +247,7 @@ impl<'a> Ctx<'a> {
                 // the scene format's default (the balanced surface-gradient form), as in the
                 // hand-written scenes of jobs/; "reference" would reproduce the Fortran's terms
                 bed_balance: None,
+                bed_lattice: None,
             },
             time: TimeControl {
                 end,

@@ -59,3 +59,89 @@ fn a_checkpoint_of_version_0_1_0_loads_and_resumes_to_the_same_bits() {
         want.time
     );
 }
+
+/// A checkpoint of a version before the bed lattice (the balanced bed form, direct bed sums:
+/// model tag `…/wb=1`) of a scene that omits `numerics.bed_lattice` resumes with the direct
+/// sums it ran with and ends where that version's uninterrupted run ends. (This version's
+/// own run of the scene reads the bed from the lattice, model `…/wb=1/lattice=1`.)
+#[test]
+fn a_checkpoint_written_before_the_bed_lattice_resumes_with_the_direct_sums() {
+    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
+    let tmp = tempfile::tempdir().expect("tempdir");
+    // the fixture's scene without frames (a resume needs the frames before its checkpoint)
+    let mut json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(fixture().join("scene.json")).expect("read scene"),
+    )
+    .expect("scene json");
+    json["output"] = serde_json::json!({ "csv": false });
+    let path = tmp.path().join("scene.json");
+    std::fs::write(&path, json.to_string()).expect("write scene");
+    let scene = spate_scene::Scene::from_path(&path).expect("scene");
+    let mut old = scene.clone();
+    old.numerics.bed_lattice = Some(false);
+    let build = |s: &spate_scene::Scene| match s.build(tmp.path()).expect("build") {
+        spate_scene::Simulation::D1(r) => r,
+        spate_scene::Simulation::D2(_) => panic!("the fixture is 1-D"),
+    };
+    let (now_tag, old_tag) = (
+        build(&scene).solver.model().tag(1),
+        build(&old).solver.model().tag(1),
+    );
+    assert_eq!(now_tag, format!("{old_tag}/lattice=1"));
+    assert!(old_tag.ends_with("/wb=1"), "{old_tag}");
+
+    // what the older version wrote: its run stopped at step 30, checkpointed under the
+    // scene's own hash (the scene file has no `bed_lattice`)
+    let hash = spate_scene::scene_hash(&scene, tmp.path()).expect("hash");
+    let mut run = build(&old);
+    while run.state.step < 30 {
+        run.solver.step(&mut run.state).expect("step");
+    }
+    let dir = tmp.path().join("run");
+    let meta = CheckpointMeta {
+        solver_version: "0.9.0".into(),
+        scene_hash: hash,
+        model_tag: old_tag.clone(),
+        step: run.state.step,
+        time: run.state.time,
+    };
+    CheckpointStore::new(dir.join("checkpoints"), 3)
+        .save(&meta, &run.state)
+        .expect("save");
+    // ... and where its uninterrupted run ends
+    loop {
+        if run.solver.step(&mut run.state).expect("step").finished {
+            break;
+        }
+    }
+
+    let mut c = std::process::Command::new(worker());
+    c.arg("--scene")
+        .arg(&path)
+        .arg("--dir")
+        .arg(&dir)
+        .args(["-q", "--restart", "1"]);
+    let (status, stderr) = output(c);
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let warned = log_events(&dir.join("log.jsonl")).into_iter().any(|e| {
+        e["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("before the bed lattice"))
+    });
+    assert!(
+        warned,
+        "no warning that the checkpoint predates the lattice"
+    );
+    let got: State<1> = load_path(
+        &newest_checkpoint(&dir).expect("a final checkpoint"),
+        &Expect::new(hash, old_tag),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .value;
+    assert!(
+        got == run.state,
+        "the resumed run must end where the older version's run ends (time {} vs {})",
+        got.time,
+        run.state.time
+    );
+}

@@ -144,8 +144,13 @@ impl<const D: usize> BedSampler<D> {
             stencils: Vec::new(),
             lattice: None,
         };
-        if lattice && !bot.is_empty() {
-            let h_b_min = bot.h.iter().cloned().fold(f64::INFINITY, f64::min);
+        let h_b_min = bot.h.iter().cloned().fold(f64::INFINITY, f64::min);
+        let spacing_max = bot
+            .area
+            .iter()
+            .map(|a| a.powf(1.0 / D as f64))
+            .fold(0.0, f64::max);
+        if lattice && !bot.is_empty() && h_b_min >= LATTICE_MIN_WIDTH * spacing_max {
             let lattice = BedLattice::build(&sampler, &bot.x, h_b_min);
             sampler.lattice = lattice.worth_keeping().then_some(lattice);
         }
@@ -388,6 +393,13 @@ const LATTICE_TOL_ELEVATION: f64 = 1e-5;
 const LATTICE_TOL_SLOPE: f64 = 1e-5;
 /// ... and Manning n within this fraction of the largest n (exactly, where every n is zero).
 const LATTICE_TOL_RELATIVE: f64 = 1e-4;
+/// A lattice is built only where every `h_b` is at least this many bottom-particle spacings:
+/// narrower kernels (`h_b = 1.2 Δb`, as from a raster or the shipped analytic beds) leave
+/// detail at the spacing itself in the direct sums, which no lattice coarser than the bottom
+/// particles follows (Thacker, the shipped lakes and the valley raster: no cell agreed;
+/// Okushiri: 2 % of the cells, the flat offshore part), and a large raster would pay the
+/// build for nothing.
+const LATTICE_MIN_WIDTH: f64 = 2.0;
 /// The lattice is dropped when fewer than this fraction of its cells serve.
 const LATTICE_MIN_SERVING: f64 = 0.01;
 

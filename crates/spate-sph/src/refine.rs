@@ -578,9 +578,8 @@ pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize) -> GhostMass {
 const WALL_CLEARANCE: f64 = 2.0;
 
 /// Largest ratio of the wall ghosts' part of a particle's summation density to its
-/// neighbours' part, in the scatter solve and (since 2026-12-23) in the gather solve, its
-/// `α` and the t = 0 summation of unrefined runs too (see [`crate::solver`]'s
-/// `ghost_share_scale`).
+/// neighbours' part in the scatter solve (the gather solve of unrefined runs has its own,
+/// wider bound since 2026-12-23: `GATHER_GHOST_CAP` in `solver.rs`).
 ///
 /// For a particle at a distance `δ` well under the ghost row spacing `ℓ` from a wall, both
 /// ghosts through each virtual particle lie on the wall (at `2δ` and `4δ`), inside its kernel
@@ -598,7 +597,7 @@ const WALL_CLEARANCE: f64 = 2.0;
 /// 0.192, 0.253 m); Parma with splitting to 5.01 s turns 1,549, 626 and 121 drifts back
 /// (77 without a cap) in 1,130, 1,119 and 1,102 steps (1,071); CADAM with splitting reaches
 /// 2.3 s in 735–741 steps with any of them (2,570 without). 10 is the middle.
-pub(crate) const GHOST_DENSITY_CAP: f64 = 10.0;
+const GHOST_DENSITY_CAP: f64 = 10.0;
 
 /// Margin on `h` kept in the neighbour lists of the scatter solve.
 const REACH_MARGIN: f64 = 1.25;

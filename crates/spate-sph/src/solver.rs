@@ -418,9 +418,18 @@ fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
     }
 }
 
+/// Largest ratio of the wall ghosts' part of a particle's summation density to its fluid
+/// neighbours' part in the gather solve (see [`ghost_share_scale`]). At the scatter solve's 10
+/// (`crate::refine::GHOST_DENSITY_CAP`) it was reached by an Okushiri particle in a corner
+/// (ghosts 10–11 times its neighbours, at 3.8 ρ0) and a Parma film at a wall (0.08 ρ0), whose
+/// densities it lowered by a few per cent, and that moved Okushiri's gauge 9 peak from
+/// +0.45 s to +0.95 s (a run this sensitive to its last bits has a chaotic part; peaks and RMS
+/// within 1 %). At 100 it is reached only by a particle with almost no fluid neighbour.
+const GATHER_GHOST_CAP: f64 = 100.0;
+
 /// The factor the wall ghosts' terms of a particle's summation density (and of its `α`) are
-/// scaled by so that their part is at most [`crate::refine::GHOST_DENSITY_CAP`] times the
-/// fluid neighbours' part (`1` within that bound: the reference's sums, the same bits).
+/// scaled by so that their part is at most [`GATHER_GHOST_CAP`] times the fluid neighbours'
+/// part (`1` within that bound: the reference's sums, the same bits).
 ///
 /// A particle alone against a wall, with no neighbour within its support (a fleck of the
 /// CADAM front sliding along the channel wall after the bend), has a summation density of its
@@ -428,9 +437,12 @@ fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
 /// away to the density-ratio cap (20–44 m in a flow 0.5 m deep, t = 4–5.2 s), holding the
 /// time step at 9e-5 s instead of 3e-3 s. With the bound it reads its own term alone, like a
 /// lone particle away from walls.
+///
+/// The bound is [`GATHER_GHOST_CAP`], not the scatter solve's 10: here it is for the runaway
+/// of a particle with (almost) no fluid neighbours, not for an ordinary particle in a corner.
 #[inline(always)]
 fn ghost_share_scale(neighbours: f64, ghosts: f64) -> f64 {
-    let cap = crate::refine::GHOST_DENSITY_CAP * neighbours;
+    let cap = GATHER_GHOST_CAP * neighbours;
     if ghosts > cap {
         cap / ghosts
     } else {

@@ -117,7 +117,8 @@ pub struct Numerics {
     pub bed_balance: Option<BedBalanceSpec>,
     /// How the bed under the fluid is read: `true` (omitted) tabulates the bottom particles'
     /// bed on a fine lattice once and reads it from there wherever that agrees with the
-    /// direct sums; `false` sums the bottom particles at every particle and step, as
+    /// direct sums (only where every `h_b` is at least 2 bottom spacings; narrower beds keep
+    /// the direct sums); `false` sums the bottom particles at every particle and step, as
     /// SWE-SPHysics does (for comparison; several times slower on a smooth wide bed). Not
     /// written when omitted.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -158,10 +158,11 @@ impl<const D: usize> BedSampler<D> {
     }
 
     /// The bed at `x` from the bottom particles themselves, at their own scale (what a
-    /// lattice node holds).
-    fn sample_direct(&self, x: &Vector<D>, hits: &mut Vec<Hit<D>>) -> Option<BedSample<D>> {
+    /// lattice node holds); `scratch` holds the caller's reusable buffers.
+    fn sample_direct(&self, x: &Vector<D>, scratch: &mut DirectScratch<D>) -> Option<BedSample<D>> {
         let radius = self.reach * (1.0 + 1e-9);
-        let mut near = Vec::new();
+        let (near, hits) = scratch;
+        near.clear();
         self.grid.for_each_candidate(x, radius, |k| {
             let p = self.position_of[k];
             if (x - self.points[p as usize].x).norm_squared() < radius * radius {
@@ -169,7 +170,7 @@ impl<const D: usize> BedSampler<D> {
             }
         });
         near.sort_unstable();
-        sample_one(&self.points, &near, x, hits, |pt| pt.reading)
+        sample_one(&self.points, near, x, hits, |pt| pt.reading)
     }
 
     /// How many lattice cells read the bed from the lattice, and how many fall back to the
@@ -315,6 +316,10 @@ impl<const D: usize> BedSampler<D> {
 /// the point array, `x_i − x_k`, `r²` and `(dW/dr)/r`.
 type Hit<const D: usize> = (u32, Vector<D>, f64, f64);
 
+/// Buffers of [`BedSampler::sample_direct`], kept per worker thread: the bottom particles
+/// within reach, and [`sample_one`]'s hits.
+type DirectScratch<const D: usize> = (Vec<u32>, Vec<Hit<D>>);
+
 /// The bed at `xi` from the bottom particles of one stencil, each read with the kernel
 /// constants `read` gives it (generic, so the reading at the bottom particles' own scale
 /// pays nothing for the other).
@@ -396,8 +401,8 @@ const LATTICE_TOL_RELATIVE: f64 = 1e-4;
 /// A lattice is built only where every `h_b` is at least this many bottom-particle spacings:
 /// narrower kernels (`h_b = 1.2 Δb`, as from a raster or the shipped analytic beds) leave
 /// detail at the spacing itself in the direct sums, which no lattice coarser than the bottom
-/// particles follows (Thacker, the shipped lakes and the valley raster: no cell agreed;
-/// Okushiri: 2 % of the cells, the flat offshore part), and a large raster would pay the
+/// particles follows (Thacker, the shipped lakes and the valley raster: under 1 % of the
+/// cells agreed; Okushiri: 2 %, the flat offshore part), and a large raster would pay the
 /// build for nothing.
 const LATTICE_MIN_WIDTH: f64 = 2.0;
 /// The lattice is dropped when fewer than this fraction of its cells serve.
@@ -475,9 +480,9 @@ impl<const D: usize> BedLattice<D> {
         let nodes: Vec<BedSample<D>> = (0..total)
             .into_par_iter()
             .with_min_len(PAR_GRAIN)
-            .map_init(Vec::new, |hits, idx| {
+            .map_init(DirectScratch::default, |scratch, idx| {
                 sampler
-                    .sample_direct(&position(idx, 0.0), hits)
+                    .sample_direct(&position(idx, 0.0), scratch)
                     .unwrap_or_else(undefined)
             })
             .collect();
@@ -495,7 +500,7 @@ impl<const D: usize> BedLattice<D> {
         let cell_ok = (0..total)
             .into_par_iter()
             .with_min_len(PAR_GRAIN)
-            .map_init(Vec::new, |hits, idx| {
+            .map_init(DirectScratch::default, |scratch, idx| {
                 let inside = (0..D).all(|d| {
                     let k = (idx / strides[d]) % counts[d];
                     k >= 1 && k + 2 < counts[d]
@@ -513,7 +518,7 @@ impl<const D: usize> BedLattice<D> {
                     for d in 0..D {
                         at[d] += t[d] * spacing;
                     }
-                    let Some(direct) = sampler.sample_direct(&at, hits) else {
+                    let Some(direct) = sampler.sample_direct(&at, scratch) else {
                         return false;
                     };
                     let read = lattice.interpolate(idx, &t);
@@ -735,8 +740,8 @@ mod tests {
             x.len()
         );
 
-        // a bed with detail at its own spacing (h_b = 1.2 Δb, as from a raster): no cell of a
-        // lattice coarser than the bottom particles is good enough, so there is none
+        // a bed with detail at its own spacing (h_b = 1.2 Δb, as from a raster): narrower than
+        // LATTICE_MIN_WIDTH spacings, so no lattice is built and the readings are the sums'
         let bot = bed_2d(60, 0.05, 1.2, |x, y| {
             0.05 * ((37.0 * x).sin() * (41.0 * y).cos())
         });

@@ -578,8 +578,7 @@ pub fn ghost_base_mass<const D: usize>(f: &Fluid<D>, i: usize) -> GhostMass {
 const WALL_CLEARANCE: f64 = 2.0;
 
 /// Largest ratio of the wall ghosts' part of a particle's summation density to its
-/// neighbours' part in the scatter solve (the gather solve of unrefined runs has its own,
-/// wider bound since 2026-12-23: `GATHER_GHOST_CAP` in `solver.rs`).
+/// neighbours' part in the scatter solve.
 ///
 /// For a particle at a distance `δ` well under the ghost row spacing `ℓ` from a wall, both
 /// ghosts through each virtual particle lie on the wall (at `2δ` and `4δ`), inside its kernel

@@ -418,38 +418,6 @@ fn beta<const D: usize>(rho: f64, alpha: f64) -> f64 {
     }
 }
 
-/// Largest ratio of the wall ghosts' part of a particle's summation density to its fluid
-/// neighbours' part in the gather solve (see [`ghost_share_scale`]). At the scatter solve's 10
-/// (`crate::refine::GHOST_DENSITY_CAP`) it was reached by an Okushiri particle in a corner
-/// (ghosts 10–11 times its neighbours, at 3.8 ρ0) and a Parma film at a wall (0.08 ρ0), whose
-/// densities it lowered by a few per cent, and that moved Okushiri's gauge 9 peak from
-/// +0.45 s to +0.95 s (a run this sensitive to its last bits has a chaotic part; peaks and RMS
-/// within 1 %). At 100 it is reached only by a particle with almost no fluid neighbour.
-const GATHER_GHOST_CAP: f64 = 100.0;
-
-/// The factor the wall ghosts' terms of a particle's summation density (and of its `α`) are
-/// scaled by so that their part is at most [`GATHER_GHOST_CAP`] times the fluid neighbours'
-/// part (`1` within that bound: the reference's sums, the same bits).
-///
-/// A particle alone against a wall, with no neighbour within its support (a fleck of the
-/// CADAM front sliding along the channel wall after the bend), has a summation density of its
-/// own term and the ghosts', both `∝ 1/h² ∝ ρ`; their gain exceeds 1 there, and its depth ran
-/// away to the density-ratio cap (20–44 m in a flow 0.5 m deep, t = 4–5.2 s), holding the
-/// time step at 9e-5 s instead of 3e-3 s. With the bound it reads its own term alone, like a
-/// lone particle away from walls.
-///
-/// The bound is [`GATHER_GHOST_CAP`], not the scatter solve's 10: here it is for the runaway
-/// of a particle with (almost) no fluid neighbours, not for an ordinary particle in a corner.
-#[inline(always)]
-fn ghost_share_scale(neighbours: f64, ghosts: f64) -> f64 {
-    let cap = GATHER_GHOST_CAP * neighbours;
-    if ghosts > cap {
-        cap / ghosts
-    } else {
-        1.0
-    }
-}
-
 /// Largest density ratio `ρ/ρ0` the smoothing length follows: beyond it `h` stays at
 /// `h0·(1/100)^(1/D)` (a tenth of `h0` in 2-D). A particle that starts in a film a fraction of
 /// a millimetre deep (a shoreline particle of a balanced lake keeps its own tiny depth as
@@ -601,21 +569,17 @@ fn init_impl<const D: usize>(
         .with_min_len(PAR_GRAIN)
         .map(|i| {
             let h = f.h0[i];
-            let own = f.mass[i] * w0::<D>(h);
-            let mut s = own;
+            let mut s = f.mass[i] * w0::<D>(h);
             for &j in lists.of(i) {
                 let r = (f.x[i] - f.x[j as usize]).norm();
                 s += f.mass[j as usize] * w::<D>(r, h);
             }
-            let neighbours = s - own;
             if let Some((ob, og)) = open {
                 ob.for_each_near(og, &f.x[i], h, |b, _, r2| {
                     s += ob.buffer.mass[b] * w::<D>(r2.sqrt(), h);
                 });
             }
             if let Some((wl, grid)) = walls {
-                let s_before = s;
-                let mut ghosts = 0.0;
                 wl.for_each_ghost(
                     grid,
                     &f.x[i],
@@ -625,16 +589,9 @@ fn init_impl<const D: usize>(
                     ghost_mass(p, f, i),
                     p.h_coefficient,
                     |r, _, mg| {
-                        let c = mg * w::<D>(r.norm(), h);
-                        s += c;
-                        ghosts += c;
+                        s += mg * w::<D>(r.norm(), h);
                     },
                 );
-                // the bound of the depth solve (see ghost_share_scale)
-                let scale = ghost_share_scale(neighbours, ghosts);
-                if scale < 1.0 {
-                    s = s_before + ghosts * scale;
-                }
             }
             s
         })
@@ -1479,8 +1436,6 @@ fn density_solve<const D: usize>(
                         }
                     }
                     if let Some((wl, grid)) = walls {
-                        let (s_before, alpha_before) = (s, alpha);
-                        let (mut ghosts, mut ghosts_alpha) = (0.0, 0.0);
                         wl.for_each_ghost(
                             grid,
                             &xi,
@@ -1491,18 +1446,10 @@ fn density_solve<const D: usize>(
                             p.h_coefficient,
                             |r, _, mg| {
                                 let r = r.norm();
-                                let (c, a) = (mg * k.value(r), mg * r * k.slope(r));
-                                s += c;
-                                alpha -= a;
-                                ghosts += c;
-                                ghosts_alpha += a;
+                                s += mg * k.value(r);
+                                alpha -= mg * r * k.slope(r);
                             },
                         );
-                        let scale = ghost_share_scale(s_before - m * k.w, ghosts);
-                        if scale < 1.0 {
-                            s = s_before + ghosts * scale;
-                            alpha = alpha_before - ghosts_alpha * scale;
-                        }
                     }
                     if let Some((ob, og)) = open {
                         ob.for_each_near(og, &xi, h, |b, _, r2| {
@@ -1630,8 +1577,6 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                 }
             }
             if let Some((wl, grid)) = walls {
-                let alpha_before = alpha;
-                let (mut ghosts, mut ghosts_alpha) = (0.0, 0.0);
                 wl.for_each_ghost(
                     grid,
                     &xi,
@@ -1642,31 +1587,9 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     p.h_coefficient,
                     |r, _, mg| {
                         let r = r.norm();
-                        let a = mg * r * k.slope(r);
-                        alpha -= a;
-                        ghosts += mg * k.value(r);
-                        ghosts_alpha += a;
+                        alpha -= mg * r * k.slope(r);
                     },
                 );
-                // the same bound as in the depth solve (on the neighbours' part at this h)
-                if ghosts > 0.0 {
-                    let neighbours: f64 = lists
-                        .of(i)
-                        .iter()
-                        .map(|&j| {
-                            let r2 = (xi - f.x[j as usize]).norm_squared();
-                            if r2 < lim {
-                                f.mass[j as usize] * k.value(r2.sqrt())
-                            } else {
-                                0.0
-                            }
-                        })
-                        .sum();
-                    let scale = ghost_share_scale(neighbours, ghosts);
-                    if scale < 1.0 {
-                        alpha = alpha_before - ghosts_alpha * scale;
-                    }
-                }
             }
             if let Some((ob, og)) = open {
                 let buf = &ob.buffer;

@@ -191,6 +191,18 @@ fn radial_dry_dam_break_coarse_splitting_keeps_the_front() {
     }
     assert!(split.0[3].particles > wide.0[3].particles);
     assert!(merge.0[3].particles < split.0[3].particles);
+    // no daughter lands on another particle (2026-12-23: 0.044 and 0.018 with the spread
+    // hexagons; turned to the flow, as the reference does, 0.010 and 0.001)
+    assert!(
+        split.2 >= 0.015,
+        "splitting: smallest pair distance/h {}",
+        split.2
+    );
+    assert!(
+        merge.2 >= 0.015,
+        "split+merge: smallest pair distance/h {}",
+        merge.2
+    );
 }
 
 #[test]

@@ -692,7 +692,9 @@ pub fn refinement<const D: usize>(
     scene: &Scene,
     state: &State<D>,
 ) -> Option<spate_sph::Refinement> {
-    use spate_sph::refine::{vertex_weight, AreaBox, AreaLimits, MergeParams, SplitParams};
+    use spate_sph::refine::{
+        vertex_weight, AreaBox, AreaLimits, MergeParams, SplitOrientation, SplitParams,
+    };
     let spec = scene.refinement.as_ref()?;
     let log = state.refinement.as_ref()?;
     let limits = |ratio: Option<f64>, boxes: &[crate::format::AreaBoxSpec], default: f64| {
@@ -721,6 +723,12 @@ pub fn refinement<const D: usize>(
             // generation cap as a mass floor: G splits of the lightest initial particle
             min_mass: log.initial_min_mass * lv.powi(sp.max_generations as i32) * (1.0 - 1e-9),
             vertex_weight: lv,
+            orientation: match sp.orientation {
+                Some(crate::format::SplitOrientationSpec::Velocity) => SplitOrientation::Velocity,
+                Some(crate::format::SplitOrientationSpec::Spread) | None => {
+                    SplitOrientation::Spread
+                }
+            },
         }
     });
     let merge = spec.merge.as_ref().map(|mp| MergeParams {

@@ -770,6 +770,23 @@ pub struct SplitSpec {
     /// (λ_v = 0.1369 in 2-D, 0.2175 in 1-D for ε 0.4, α 0.9). Default 4.
     #[serde(default = "default_generations")]
     pub max_generations: u32,
+    /// How the hexagon of vertex daughters is turned (2-D): `"spread"` (default: away from
+    /// the particles around it) or `"velocity"` (the guide's: a vertex along the flow).
+    /// Omitted is not written back, so older scene files keep their hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<SplitOrientationSpec>,
+}
+
+/// `refinement.split.orientation`: how a 2-D split turns its hexagon of daughters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SplitOrientationSpec {
+    /// Of twelve turns within 60° of the flow direction, the one whose vertices stand
+    /// farthest from the particles around (and the daughters placed before it): no two
+    /// daughters of neighbouring mothers land on each other.
+    Spread,
+    /// The SWE-SPHysics pattern: one vertex along the mother's velocity.
+    Velocity,
 }
 
 fn default_eta() -> f64 {

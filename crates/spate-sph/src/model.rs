@@ -119,6 +119,9 @@ pub struct ModelChoice {
     /// The bed read from a lattice of precomputed sums where it is accurate (only with a bed;
     /// see [`crate::Params::bed_lattice`]).
     pub bed_lattice: bool,
+    /// 2-D splitting that turns each hexagon away from the particles around it
+    /// ([`crate::refine::SplitOrientation::Spread`]).
+    pub split_spread: bool,
 }
 
 impl ModelChoice {
@@ -139,8 +142,11 @@ impl ModelChoice {
         // `/lattice=1` only for the bed lattice, so a checkpoint of the direct bed sums (all
         // earlier versions) is resumed with them
         let lattice = if self.bed_lattice { "/lattice=1" } else { "" };
+        // `/spread=1` only for the spread hexagons, so a checkpoint of a refined run of an
+        // earlier version (hexagons turned to the flow) is resumed with them
+        let spread = if self.split_spread { "/spread=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}{spread}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

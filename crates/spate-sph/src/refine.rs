@@ -3,7 +3,12 @@
 //! **Splitting.** After the drift, a particle whose area `A = m/ρ` exceeds the limit of the
 //! refinement cell it is in (and whose depth exceeds `min_depth`) is replaced by a family: in
 //! 2-D the mother stays at `x` as the centre daughter and six daughters sit on a hexagon of
-//! radius `ε h` turned to the flow direction; in 1-D two daughters sit at `x ± ε h`. Every
+//! radius `ε h`; in 1-D two daughters sit at `x ± ε h`. The reference turns every hexagon to
+//! the flow direction ([`SplitOrientation::Velocity`]); on a lattice in a uniform flow that puts
+//! a vertex of each of two neighbouring mothers (about `0.83 h` apart) `0.03 h` from each
+//! other. By default ([`SplitOrientation::Spread`]) each hexagon takes, of twelve turns within
+//! 60° of the flow's, the one whose vertices stand farthest from the particles around it and
+//! from the daughters of the mothers split before it in the same step. Every
 //! daughter gets `h = α h`, `h0 = α h0` (ρ0 unchanged), the mother's velocity and predicted
 //! density. Masses are `λ_v m` for each vertex and `λ_c m = (1 − nλ_v) m` for the centre, so a
 //! split conserves mass exactly up to one rounding (recorded in the ledger as
@@ -64,6 +69,23 @@ pub enum AreaLimits {
     Boxes(Vec<AreaBox>),
 }
 
+/// How a split turns its hexagon of vertex daughters (2-D; in 1-D they lie on the line).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SplitOrientation {
+    /// The reference's: a vertex along the mother's velocity (SCHEME.md §9.2).
+    Velocity,
+    /// Of [`SPREAD_TURNS`] turns `θ_v + k·60°/SPREAD_TURNS` (θ_v the velocity's), the one
+    /// whose nearest vertex–particle distance is largest, counting the particles within
+    /// `(1 + ε) h` of the mother and the daughters of mothers split before it this step
+    /// (distances capped at `h`; ties keep the lower `k`, so `θ_v` wins where nothing is near).
+    /// Against pairing of daughters (SCHEME.md pitfall 5).
+    #[default]
+    Spread,
+}
+
+/// Number of hexagon turns [`SplitOrientation::Spread`] tries (5° apart).
+pub const SPREAD_TURNS: usize = 12;
+
 /// Splitting constants.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SplitParams {
@@ -79,6 +101,9 @@ pub struct SplitParams {
     pub min_mass: f64,
     /// λ_v from [`vertex_weight`] for `eta`, `alpha` and the dimension.
     pub vertex_weight: f64,
+    /// How the hexagon of vertex daughters is turned (2-D).
+    #[serde(default)]
+    pub orientation: SplitOrientation,
 }
 
 /// Merging constants.
@@ -169,20 +194,33 @@ pub const fn vertex_count<const D: usize>() -> usize {
     }
 }
 
+/// The flow direction `θ_v` of SCHEME.md §9.2 (0 for a particle at rest; unused in 1-D).
+fn velocity_angle<const D: usize>(v: &Vector<D>) -> f64 {
+    if D == 1 {
+        return 0.0;
+    }
+    if v[0].abs() > 1e-3 || v[1].abs() > 1e-3 {
+        v[1].atan2(v[0])
+    } else {
+        0.0
+    }
+}
+
 /// Offsets of the vertex daughters in units of `ε h`: a hexagon turned to the flow direction
 /// `θ_v` (SCHEME.md §9.2) in 2-D, `±1` in 1-D.
 fn vertex_offsets<const D: usize>(v: &Vector<D>) -> [Vector<D>; 6] {
+    hexagon::<D>(velocity_angle::<D>(v))
+}
+
+/// Offsets of the vertex daughters in units of `ε h` for a hexagon with a vertex at angle
+/// `theta` (2-D), `±1` in 1-D.
+fn hexagon<const D: usize>(theta: f64) -> [Vector<D>; 6] {
     let mut out = [Vector::<D>::zeros(); 6];
     if D == 1 {
         out[0][0] = -1.0;
         out[1][0] = 1.0;
         return out;
     }
-    let theta = if v[0].abs() > 1e-3 || v[1].abs() > 1e-3 {
-        v[1].atan2(v[0])
-    } else {
-        0.0
-    };
     for (k, o) in out.iter_mut().enumerate() {
         let a = theta + k as f64 * std::f64::consts::FRAC_PI_3;
         o[0] = a.cos();
@@ -322,23 +360,41 @@ pub fn split<const D: usize>(
             if rho / rho_w <= sp.min_depth || f.mass[i] * lv < sp.min_mass {
                 return false;
             }
-            let wants = match r.ratio_at(&sp.limits, &f.x[i]) {
+            match r.ratio_at(&sp.limits, &f.x[i]) {
                 Some(ratio) => f.mass[i] / rho > ratio * a_ref,
                 None => false,
-            };
-            wants
-                && !vertex_offsets::<D>(&f.v[i])[..vertex_count::<D>()]
-                    .iter()
-                    .any(|o| {
-                        let reach = *o * (WALL_CLEARANCE * sp.eta * f.h[i]);
-                        crate::walls::crosses_any(walls, &f.x[i], &(f.x[i] + reach))
-                    })
+            }
         })
         .collect();
     if mothers.is_empty() {
         return Ok(Vec::new());
     }
     let nv = vertex_count::<D>();
+    // a mother is split only if its hexagon turned to the flow keeps its daughters clear of
+    // the walls (whatever the orientation: a turn away from the flow's would let a mother
+    // heading into a wall split, and its daughters then pile onto the wall); the spread
+    // orientation then picks among the turns that are clear too, in index order
+    let clear_of_walls = |i: usize, offsets: &[Vector<D>; 6]| {
+        !offsets[..nv].iter().any(|o| {
+            let reach = *o * (WALL_CLEARANCE * sp.eta * f.h[i]);
+            crate::walls::crosses_any(walls, &f.x[i], &(f.x[i] + reach))
+        })
+    };
+    let plan: Vec<(usize, [Vector<D>; 6])> = mothers
+        .iter()
+        .map(|&i| (i, vertex_offsets::<D>(&f.v[i])))
+        .filter(|(i, o)| clear_of_walls(*i, o))
+        .collect();
+    let plan = if D == 1 || sp.orientation == SplitOrientation::Velocity || plan.is_empty() {
+        plan
+    } else {
+        let mothers: Vec<usize> = plan.iter().map(|(i, _)| *i).collect();
+        spread_orientations(f, &mothers, sp.eta, walls, clear_of_walls)
+    };
+    if plan.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mothers: Vec<usize> = plan.iter().map(|(i, _)| *i).collect();
     let wanted = f.len() + nv * mothers.len();
     if wanted > r.max_particles {
         return Err(BudgetExceeded {
@@ -348,7 +404,7 @@ pub fn split<const D: usize>(
     }
     let fl = &mut st.fluid;
     let mut families = Vec::with_capacity(mothers.len());
-    for &i in &mothers {
+    for (i, offsets) in plan {
         let m = fl.mass[i];
         let mv = lv * m;
         let mc = m - nv as f64 * mv;
@@ -366,7 +422,7 @@ pub fn split<const D: usize>(
         fl.h0[i] = sp.alpha * h0;
         let mut members = Vec::with_capacity(nv + 1);
         members.push(i);
-        for o in &vertex_offsets::<D>(&v)[..nv] {
+        for o in &offsets[..nv] {
             members.push(fl.len());
             fl.push_particle(
                 log.next_id,
@@ -392,6 +448,78 @@ pub fn split<const D: usize>(
         });
     }
     Ok(families)
+}
+
+/// The hexagons of [`SplitOrientation::Spread`] for `mothers` (ascending indices), decided one
+/// after another so each sees the vertices already placed: `(mother, offsets in units of εh)`
+/// for those with a turn that `allowed` accepts. A wall counts as the vertex's own mirror
+/// image (twice its distance to the wall), as the wall's virtual particles see it, so the
+/// empty side beyond a wall does not draw the daughters. Sequential, so the same for any
+/// thread count.
+fn spread_orientations<const D: usize>(
+    f: &Fluid<D>,
+    mothers: &[usize],
+    eta: f64,
+    walls: &[WallShape],
+    allowed: impl Fn(usize, &[Vector<D>; 6]) -> bool,
+) -> Vec<(usize, [Vector<D>; 6])> {
+    let h_max = mothers.iter().map(|&i| f.h[i]).fold(0.0, f64::max);
+    // a vertex's nearest particles: within (1 + ε) h of its mother (distances are capped at
+    // h), plus the vertices of earlier mothers up to ε h_max farther out
+    let grid = CellGrid::build(&f.x, (1.0 + 2.0 * eta) * h_max);
+    let mut placed: Vec<u32> = vec![u32::MAX; f.len()];
+    let mut vertices: Vec<[Vector<D>; 6]> = Vec::with_capacity(mothers.len());
+    let mut plan = Vec::with_capacity(mothers.len());
+    let mut near: Vec<Vector<D>> = Vec::new();
+    let step = std::f64::consts::FRAC_PI_3 / SPREAD_TURNS as f64;
+    for &i in mothers {
+        let (xi, hi) = (f.x[i], f.h[i]);
+        let radius = (1.0 + eta) * hi + eta * h_max;
+        near.clear();
+        grid.for_each_candidate(&xi, radius, |j| {
+            if j == i || (f.x[j] - xi).norm_squared() >= radius * radius {
+                return;
+            }
+            near.push(f.x[j]);
+            if placed[j] != u32::MAX {
+                near.extend_from_slice(&vertices[placed[j] as usize]);
+            }
+        });
+        let theta_v = velocity_angle::<D>(&f.v[i]);
+        let mut best: Option<(f64, [Vector<D>; 6])> = None;
+        for k in 0..SPREAD_TURNS {
+            let offsets = hexagon::<D>(theta_v + k as f64 * step);
+            if !allowed(i, &offsets) {
+                continue;
+            }
+            let mut nearest2 = hi * hi;
+            for o in &offsets {
+                let p = xi + o * (eta * hi);
+                let mirror = 2.0 * crate::walls::distance_to_nearest(walls, &p);
+                nearest2 = nearest2.min(mirror * mirror);
+                for q in &near {
+                    nearest2 = nearest2.min((p - q).norm_squared());
+                }
+            }
+            let better = match &best {
+                Some((b, _)) => nearest2 > *b,
+                None => true,
+            };
+            if better {
+                best = Some((nearest2, offsets));
+            }
+        }
+        if let Some((_, offsets)) = best {
+            placed[i] = vertices.len() as u32;
+            let mut at = [Vector::<D>::zeros(); 6];
+            for (a, o) in at.iter_mut().zip(&offsets) {
+                *a = xi + o * (eta * hi);
+            }
+            vertices.push(at);
+            plan.push((i, offsets));
+        }
+    }
+    plan
 }
 
 /// Give particle `k` the derived per-particle values of `i` (α, bed fields, gradients), so it

@@ -263,6 +263,12 @@ impl<const D: usize> Solver<D> {
                 && params.stabilisation != Stabilisation::TwoShockRiemann
                 && params.bed_balance == crate::params::BedBalance::SurfaceGradient,
             bed_lattice: state.bottom.is_some() && params.bed_lattice,
+            split_spread: D == 2
+                && params
+                    .refinement
+                    .as_ref()
+                    .and_then(|r| r.split.as_ref())
+                    .is_some_and(|s| s.orientation == crate::refine::SplitOrientation::Spread),
         };
         let loops = *select_any(model, D)
             .downcast::<PairLoops<D>>()

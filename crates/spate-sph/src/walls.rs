@@ -329,6 +329,29 @@ fn crossing<const D: usize>(
     }
 }
 
+/// Distance from `p` to the nearest of `shapes` (a segment as a segment, with its ends; a
+/// circle's rim; a 1-D end), `f64::INFINITY` when there are none.
+pub fn distance_to_nearest<const D: usize>(shapes: &[WallShape], p: &Vector<D>) -> f64 {
+    shapes
+        .iter()
+        .map(|s| match *s {
+            WallShape::Segment { start, end, .. } if D == 2 => {
+                let a = Vector::<D>::from_fn(|c, _| start[c]);
+                let b = Vector::<D>::from_fn(|c, _| end[c]);
+                let t = b - a;
+                let tau = ((p - a).dot(&t) / t.norm_squared()).clamp(0.0, 1.0);
+                (p - (a + t * tau)).norm()
+            }
+            WallShape::Circle { center, radius } if D == 2 => {
+                let c = Vector::<D>::from_fn(|k, _| center[k]);
+                ((p - c).norm() - radius).abs()
+            }
+            WallShape::End { at, .. } if D == 1 => (p[0] - at).abs(),
+            _ => f64::INFINITY,
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Whether the straight path `from → to` crosses any of `shapes` from its water side.
 pub fn crosses_any<const D: usize>(shapes: &[WallShape], from: &Vector<D>, to: &Vector<D>) -> bool {
     shapes.iter().any(|s| crossing(s, from, to).is_some())

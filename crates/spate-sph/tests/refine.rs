@@ -56,10 +56,67 @@ fn refinement_everywhere() -> Refinement {
             min_depth: 0.0,
             min_mass: 0.0,
             vertex_weight: 0.136882287617319,
+            orientation: SplitOrientation::Spread,
         }),
         merge: None,
         max_particles: 100,
     }
+}
+
+/// Smallest distance between daughters of different families, in units of the mothers' `h`.
+fn closest_cousins(st: &State<2>, fams: &[Family<2>], h: f64) -> f64 {
+    let mut best = f64::INFINITY;
+    for (a, fa) in fams.iter().enumerate() {
+        for fb in &fams[a + 1..] {
+            for &i in &fa.members {
+                for &j in &fb.members {
+                    best = best.min((st.fluid.x[i] - st.fluid.x[j]).norm() / h);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Two mothers 0.83 h apart (a lattice at h = 1.2 Δx) in a flow along the line joining them:
+/// turned to the flow (the reference), a vertex of each lands 0.033 h from the other's; spread,
+/// every daughter of one family stays at least 0.15 h from the other's.
+#[test]
+fn neighbouring_mothers_in_a_flow_get_hexagons_that_do_not_meet() {
+    let v = Vector::<2>::new(1.0, 0.0);
+    let two = || {
+        let mut st = one_particle_state(v);
+        st.fluid
+            .push_particle(1, Vector::<2>::new(0.1, 0.0), v, v, 1.0, 100.0, 0.12);
+        st.fluid.alpha.push(0.0);
+        st
+    };
+    let mut gaps = Vec::new();
+    for orientation in [SplitOrientation::Velocity, SplitOrientation::Spread] {
+        let mut r = refinement_everywhere();
+        if let Some(sp) = r.split.as_mut() {
+            sp.orientation = orientation;
+        }
+        let mut st = two();
+        let mut rho_pred = vec![100.0; 2];
+        let fams = split(&r, 1000.0, &mut st, &mut rho_pred, &[]).expect("within budget");
+        assert_eq!(fams.len(), 2);
+        assert_eq!(st.fluid.len(), 14);
+        // every vertex daughter at ε h from its centre, whatever the turn
+        for fam in &fams {
+            for &k in &fam.members[1..] {
+                let d = (st.fluid.x[k] - st.fluid.x[fam.members[0]]).norm();
+                assert!((d - 0.048).abs() < 1e-15, "{d}");
+            }
+        }
+        gaps.push(closest_cousins(&st, &fams, 0.12));
+    }
+    assert!(
+        (gaps[0] - 0.004 / 0.12).abs() < 1e-9,
+        "turned to the flow: {}",
+        gaps[0]
+    );
+    assert!(gaps[1] >= 0.15, "spread: {}", gaps[1]);
 }
 
 #[test]

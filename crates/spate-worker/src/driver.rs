@@ -440,10 +440,12 @@ impl<'a, const D: usize> Driver<'a, D> {
 
     fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
         let mut tag = fresh.solver.model().tag(D);
-        // Checkpoints written before `numerics.bed_lattice` existed read the bed by direct
-        // sums, and those written before `numerics.bed_balance` existed also ran the reference
-        // bed terms. A scene that omits a field resumes such a checkpoint with what it ran
-        // (the same bits as the run that wrote it), not with the newer default.
+        // Checkpoints of earlier versions ran without the features introduced since, each
+        // of which adds a suffix to the model tag: the spread split hexagons (`/spread=1`,
+        // newest), the bed lattice (`/lattice=1`) and the balanced bed form (`/wb=1`,
+        // oldest). A scene that omits a feature's field resumes such a checkpoint with what it
+        // ran (the same bits as the run that wrote it), not with the newer default. A field
+        // the scene sets explicitly rules out the versions before it (they refused it).
         let mut legacy_scene: Option<Scene> = None;
         if self.spec.restart != 0 {
             let newest = self
@@ -454,38 +456,64 @@ impl<'a, const D: usize> Driver<'a, D> {
                 .and_then(|e| spate_checkpoint::inspect(&e.path).ok())
                 .map(|i| i.meta.model_tag);
             let n = &self.scene.numerics;
-            let direct = tag
-                .strip_suffix("/lattice=1")
-                .filter(|_| n.bed_lattice.is_none())
-                .map(str::to_string);
-            let reference = direct
-                .as_deref()
-                .unwrap_or(&tag)
-                .strip_suffix("/wb=1")
-                .filter(|_| n.bed_balance.is_none())
-                .map(str::to_string);
+            let orientation_omitted = self
+                .scene
+                .refinement
+                .as_ref()
+                .and_then(|r| r.split.as_ref())
+                .is_some_and(|sp| sp.orientation.is_none());
+            type Apply = fn(&mut Scene);
+            let levels: [(&str, bool, Apply, &str, &str); 3] = [
+                (
+                    "/spread=1",
+                    orientation_omitted,
+                    |s| {
+                        if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
+                            sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
+                        }
+                    },
+                    "the spread split hexagons",
+                    "hexagons turned to the flow",
+                ),
+                (
+                    "/lattice=1",
+                    n.bed_lattice.is_none(),
+                    |s| s.numerics.bed_lattice = Some(false),
+                    "the bed lattice",
+                    "the direct bed sums",
+                ),
+                (
+                    "/wb=1",
+                    n.bed_balance.is_none(),
+                    |s| s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference),
+                    "the balanced bed form",
+                    "the reference bed terms",
+                ),
+            ];
+            let mut old = tag.clone();
             let mut s = self.scene.clone();
-            if let Some(old) = reference.filter(|old| newest.as_ref() == Some(old)) {
-                warn!(
-                    "the newest checkpoint was written before the balanced bed form \
-                     (model {old}): resuming it with the reference bed terms it ran with; \
-                     a new run of this scene uses bed_balance \"surface_gradient\""
-                );
-                s.numerics.bed_balance = Some(spate_scene::BedBalanceSpec::Reference);
-                if direct.is_some() {
-                    s.numerics.bed_lattice = Some(false);
+            let mut kept: Vec<&str> = Vec::new();
+            for (suffix, omitted, apply, feature, former) in levels {
+                let Some(stripped) = old.strip_suffix(suffix) else {
+                    continue; // not in this model: the earlier versions' tags are the same
+                };
+                if !omitted {
+                    break;
                 }
-                legacy_scene = Some(s);
-                tag = old;
-            } else if let Some(old) = direct.filter(|old| newest.as_ref() == Some(old)) {
-                warn!(
-                    "the newest checkpoint was written before the bed lattice (model {old}): \
-                     resuming it with the direct bed sums it ran with; a new run of this \
-                     scene reads the bed from the lattice"
-                );
-                s.numerics.bed_lattice = Some(false);
-                legacy_scene = Some(s);
-                tag = old;
+                old = stripped.to_string();
+                apply(&mut s);
+                kept.push(former);
+                if newest.as_deref() == Some(old.as_str()) {
+                    warn!(
+                        "the newest checkpoint was written before {feature} (model {old}): \
+                         resuming it with what it ran ({}); a new run of this scene uses the \
+                         newer default",
+                        kept.join(", ")
+                    );
+                    legacy_scene = Some(s);
+                    tag = old;
+                    break;
+                }
             }
         }
         let expect = Expect::new(self.hash, tag.clone());

@@ -24,8 +24,13 @@ fn fixture() -> PathBuf {
 
 fn expect() -> Expect {
     let path = fixture().join("scene.json");
-    let s = spate_scene::Scene::from_path(&path).expect("scene");
+    let mut s = spate_scene::Scene::from_path(&path).expect("scene");
     let hash = spate_scene::scene_hash(&s, &fixture()).expect("hash");
+    // the fixture was written before the spread split hexagons (its model tag has no
+    // `/spread=1`); the worker resumes it turned to the flow, as it ran
+    if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
+        sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
+    }
     let tag = match s.build(&fixture()).expect("build") {
         spate_scene::Simulation::D2(r) => r.solver.model().tag(2),
         spate_scene::Simulation::D1(_) => panic!("the fixture is 2-D"),

@@ -145,3 +145,111 @@ fn a_checkpoint_written_before_the_bed_lattice_resumes_with_the_direct_sums() {
         run.state.time
     );
 }
+
+/// A checkpoint of a refined run of the version before the spread split hexagons (hexagons
+/// turned to the flow: model tag without `/spread=1`) of a scene that omits
+/// `refinement.split.orientation` resumes with the hexagons turned to the flow and ends where
+/// that version's uninterrupted run ends, not where this version's run of the scene ends.
+#[test]
+fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the_flow() {
+    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
+    let tmp = tempfile::tempdir().expect("tempdir");
+    // the radial dam break with splitting everywhere, coarse (4 m: 531 particles, steps of
+    // at most 0.05 s)
+    let mut json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs/radial-dam-break-2d-split.json"),
+        )
+        .expect("read scene"),
+    )
+    .expect("scene json");
+    json["fluid"][0]["spacing"] = serde_json::json!(4.0);
+    json["refinement"]["grid_spacing"] = serde_json::json!([4.0, 4.0]);
+    json["numerics"]["time_step"]["max"] = serde_json::json!(0.05);
+    json["time"] = serde_json::json!({ "end": 1.0, "output_interval": 0.5 });
+    json["output"] = serde_json::json!({ "csv": false });
+    let path = tmp.path().join("scene.json");
+    std::fs::write(&path, json.to_string()).expect("write scene");
+    let scene = spate_scene::Scene::from_path(&path).expect("scene");
+    let mut old = scene.clone();
+    if let Some(sp) = old.refinement.as_mut().and_then(|r| r.split.as_mut()) {
+        sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
+    }
+    let build = |s: &spate_scene::Scene| match s.build(tmp.path()).expect("build") {
+        spate_scene::Simulation::D2(r) => r,
+        spate_scene::Simulation::D1(_) => panic!("the scene is 2-D"),
+    };
+    let (now_tag, old_tag) = (
+        build(&scene).solver.model().tag(2),
+        build(&old).solver.model().tag(2),
+    );
+    assert_eq!(now_tag, format!("{old_tag}/spread=1"));
+    let run_to_end = |run: &mut spate_scene::Run<2>| loop {
+        if run.solver.step(&mut run.state).expect("step").finished {
+            break;
+        }
+    };
+    // this version's own uninterrupted run, for contrast
+    let mut spread = build(&scene);
+    run_to_end(&mut spread);
+
+    // what the older version wrote: its run stopped at step 5 (after its first splits),
+    // checkpointed under the scene's own hash
+    let hash = spate_scene::scene_hash(&scene, tmp.path()).expect("hash");
+    let mut run = build(&old);
+    while run.state.step < 5 {
+        run.solver.step(&mut run.state).expect("step");
+    }
+    assert!(
+        run.state.refinement.as_ref().is_some_and(|l| l.splits > 0),
+        "no split before the checkpoint"
+    );
+    let dir = tmp.path().join("run");
+    let meta = CheckpointMeta {
+        solver_version: "0.11.0".into(),
+        scene_hash: hash,
+        model_tag: old_tag.clone(),
+        step: run.state.step,
+        time: run.state.time,
+    };
+    CheckpointStore::new(dir.join("checkpoints"), 3)
+        .save(&meta, &run.state)
+        .expect("save");
+    run_to_end(&mut run);
+    assert!(
+        run.state != spread.state,
+        "the two hexagon turns gave the same run: the test would prove nothing"
+    );
+
+    let mut c = std::process::Command::new(worker());
+    c.arg("--scene").arg(&path).arg("--dir").arg(&dir).args([
+        "-q",
+        "--restart",
+        "1",
+        "--threads",
+        "1",
+    ]);
+    let (status, stderr) = output(c);
+    assert_eq!(status.code(), Some(0), "{stderr}");
+    let warned = log_events(&dir.join("log.jsonl")).into_iter().any(|e| {
+        e["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("before the spread split hexagons"))
+    });
+    assert!(
+        warned,
+        "no warning that the checkpoint predates the spread hexagons"
+    );
+    let got: State<2> = load_path(
+        &newest_checkpoint(&dir).expect("a final checkpoint"),
+        &Expect::new(hash, old_tag),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .value;
+    assert!(
+        got == run.state,
+        "the resumed run must end where the older version's run ends (time {} vs {})",
+        got.time,
+        run.state.time
+    );
+}

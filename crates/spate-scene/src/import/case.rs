@@ -1228,6 +1228,9 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 area_ratio: None,
                 boxes,
                 max_generations: 4,
+                // Spate's default (hexagons turned away from their neighbours), as every
+                // scene that omits it; "velocity" would be the seed's pattern
+                orientation: None,
             }),
             merge: None,
         });

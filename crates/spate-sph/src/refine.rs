@@ -452,10 +452,13 @@ pub fn split<const D: usize>(
 
 /// The hexagons of [`SplitOrientation::Spread`] for `mothers` (ascending indices), decided one
 /// after another so each sees the vertices already placed: `(mother, offsets in units of εh)`
-/// for those with a turn that `allowed` accepts. A wall counts as the vertex's own mirror
-/// image (twice its distance to the wall), as the wall's virtual particles see it, so the
-/// empty side beyond a wall does not draw the daughters. Sequential, so the same for any
-/// thread count.
+/// for those with a turn that `allowed` accepts. Near a wall only the turns that keep every
+/// daughter at least as far from it as the flow's turn does are tried, so no daughter stands
+/// nearer a wall than the reference would put it (without this the coarse Parma run of
+/// `tests/refinement.rs` came within 1.1 mm of a side wall, against 3.6 mm turned to the flow
+/// and 2.5 mm with it), and a wall counts as the vertex's own mirror image (twice its
+/// distance to the wall), as the wall's virtual particles see it. Sequential, so the same for
+/// any thread count.
 fn spread_orientations<const D: usize>(
     f: &Fluid<D>,
     mothers: &[usize],
@@ -486,10 +489,18 @@ fn spread_orientations<const D: usize>(
             }
         });
         let theta_v = velocity_angle::<D>(&f.v[i]);
+        // no turn brings a daughter nearer a wall than the flow's turn does
+        let wall_gap = |offsets: &[Vector<D>; 6]| {
+            offsets
+                .iter()
+                .map(|o| crate::walls::distance_to_nearest(walls, &(xi + o * (eta * hi))))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let flow_gap = wall_gap(&hexagon::<D>(theta_v));
         let mut best: Option<(f64, [Vector<D>; 6])> = None;
         for k in 0..SPREAD_TURNS {
             let offsets = hexagon::<D>(theta_v + k as f64 * step);
-            if !allowed(i, &offsets) {
+            if !allowed(i, &offsets) || (k > 0 && wall_gap(&offsets) < flow_gap) {
                 continue;
             }
             let mut nearest2 = hi * hi;

@@ -210,7 +210,7 @@ fn radial_dry_dam_break_coarse_splitting_keeps_the_front() {
 /// (0.075/0.313, 0.115/0.390, 0.156/0.473, 0.198/0.558 m with/without splitting) but the
 /// 1 cm front stays 55.8/14.6/8.1/9.4 % behind the exact travel at 0.5/1/1.5/2 s (no
 /// splitting: 69.0/56.9/50.9/44.7 %), so the 5 % bound fails.
-#[ignore = "by hand: the ANUGA radial dam break at 1 m spacing with and without splitting and with split+merge (27 min); fails its 5 % front bound (9.4 % behind at 2 s with splitting)"]
+#[ignore = "by hand: the ANUGA radial dam break at 1 m spacing with and without splitting and with split+merge (27 min); fails its 5 % front bound (9.7 % behind at 2 s with splitting, 2026-12-23)"]
 fn by_hand_radial_dry_dam_break_fronts_table() {
     let [wide, split, merge] = radial_study(1.0);
     for r in [&wide, &split, &merge] {

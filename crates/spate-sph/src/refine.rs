@@ -489,25 +489,24 @@ fn spread_orientations<const D: usize>(
             }
         });
         let theta_v = velocity_angle::<D>(&f.v[i]);
-        // no turn brings a daughter nearer a wall than the flow's turn does
-        let wall_gap = |offsets: &[Vector<D>; 6]| {
-            offsets
-                .iter()
-                .map(|o| crate::walls::distance_to_nearest(walls, &(xi + o * (eta * hi))))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let flow_gap = wall_gap(&hexagon::<D>(theta_v));
+        // the flow's turn (k = 0) comes first and sets the nearest wall distance no other
+        // turn may go below
+        let mut flow_gap = f64::INFINITY;
         let mut best: Option<(f64, [Vector<D>; 6])> = None;
         for k in 0..SPREAD_TURNS {
             let offsets = hexagon::<D>(theta_v + k as f64 * step);
-            if !allowed(i, &offsets) || (k > 0 && wall_gap(&offsets) < flow_gap) {
+            let points = offsets.map(|o| xi + o * (eta * hi));
+            let wall = points.map(|p| crate::walls::distance_to_nearest(walls, &p));
+            let gap = wall.iter().cloned().fold(f64::INFINITY, f64::min);
+            if k == 0 {
+                flow_gap = gap;
+            }
+            if !allowed(i, &offsets) || gap < flow_gap {
                 continue;
             }
-            let mut nearest2 = hi * hi;
-            for o in &offsets {
-                let p = xi + o * (eta * hi);
-                let mirror = 2.0 * crate::walls::distance_to_nearest(walls, &p);
-                nearest2 = nearest2.min(mirror * mirror);
+            // a wall counts as the vertex's own mirror image
+            let mut nearest2 = (hi * hi).min(4.0 * gap * gap);
+            for p in &points {
                 for q in &near {
                     nearest2 = nearest2.min((p - q).norm_squared());
                 }
@@ -522,11 +521,7 @@ fn spread_orientations<const D: usize>(
         }
         if let Some((_, offsets)) = best {
             placed[i] = vertices.len() as u32;
-            let mut at = [Vector::<D>::zeros(); 6];
-            for (a, o) in at.iter_mut().zip(&offsets) {
-                *a = xi + o * (eta * hi);
-            }
-            vertices.push(at);
+            vertices.push(offsets.map(|o| xi + o * (eta * hi)));
             plan.push((i, offsets));
         }
     }

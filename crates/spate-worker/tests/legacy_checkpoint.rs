@@ -115,34 +115,13 @@ fn a_checkpoint_written_before_the_bed_lattice_resumes_with_the_direct_sums() {
         }
     }
 
-    let mut c = std::process::Command::new(worker());
-    c.arg("--scene")
-        .arg(&path)
-        .arg("--dir")
-        .arg(&dir)
-        .args(["-q", "--restart", "1"]);
-    let (status, stderr) = output(c);
-    assert_eq!(status.code(), Some(0), "{stderr}");
-    let warned = log_events(&dir.join("log.jsonl")).into_iter().any(|e| {
-        e["message"]
-            .as_str()
-            .is_some_and(|m| m.contains("before the bed lattice"))
-    });
-    assert!(
-        warned,
-        "no warning that the checkpoint predates the lattice"
-    );
-    let got: State<1> = load_path(
-        &newest_checkpoint(&dir).expect("a final checkpoint"),
-        &Expect::new(hash, old_tag),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
-    .value;
-    assert!(
-        got == run.state,
-        "the resumed run must end where the older version's run ends (time {} vs {})",
-        got.time,
-        run.state.time
+    resume_and_compare(
+        &path,
+        &dir,
+        hash,
+        old_tag,
+        &run.state,
+        "before the bed lattice",
     );
 }
 
@@ -221,8 +200,30 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
         "the two hexagon turns gave the same run: the test would prove nothing"
     );
 
+    resume_and_compare(
+        &path,
+        &dir,
+        hash,
+        old_tag,
+        &run.state,
+        "before the spread split hexagons",
+    );
+}
+
+/// Resume the newest checkpoint in `dir` with the worker binary (one thread) and check that
+/// it warned with `warning` and ended exactly at `want`, the older version's own end state.
+fn resume_and_compare<const D: usize>(
+    path: &Path,
+    dir: &Path,
+    hash: [u8; 32],
+    old_tag: String,
+    want: &State<D>,
+    warning: &str,
+) where
+    State<D>: serde::de::DeserializeOwned,
+{
     let mut c = std::process::Command::new(worker());
-    c.arg("--scene").arg(&path).arg("--dir").arg(&dir).args([
+    c.arg("--scene").arg(path).arg("--dir").arg(dir).args([
         "-q",
         "--restart",
         "1",
@@ -231,25 +232,20 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
     ]);
     let (status, stderr) = output(c);
     assert_eq!(status.code(), Some(0), "{stderr}");
-    let warned = log_events(&dir.join("log.jsonl")).into_iter().any(|e| {
-        e["message"]
-            .as_str()
-            .is_some_and(|m| m.contains("before the spread split hexagons"))
-    });
-    assert!(
-        warned,
-        "no warning that the checkpoint predates the spread hexagons"
-    );
-    let got: State<2> = load_path(
-        &newest_checkpoint(&dir).expect("a final checkpoint"),
+    let warned = log_events(&dir.join("log.jsonl"))
+        .into_iter()
+        .any(|e| e["message"].as_str().is_some_and(|m| m.contains(warning)));
+    assert!(warned, "no warning \"{warning}\" in the worker's log");
+    let got: State<D> = load_path(
+        &newest_checkpoint(dir).expect("a final checkpoint"),
         &Expect::new(hash, old_tag),
     )
     .unwrap_or_else(|e| panic!("{e}"))
     .value;
     assert!(
-        got == run.state,
+        got == *want,
         "the resumed run must end where the older version's run ends (time {} vs {})",
         got.time,
-        run.state.time
+        want.time
     );
 }

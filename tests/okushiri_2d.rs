@@ -280,6 +280,38 @@ fn by_hand_okushiri_balanced_gauges_follow_the_measured_wave_without_leaks() {
     full_run(s, "okushiri-2d balanced");
 }
 
+/// The Okushiri scene with the fluid lattice at spacing `dx` (the seed's is 0.01875 m), the
+/// wall particles at `dx / 2` and the open boundary's particles at `dx` with its minimum
+/// distance `dx / 2`, as the seed scales them; the bed (0.014 m grid) is unchanged.
+fn okushiri_at_spacing(dx: f64) -> Scene {
+    let path = jobs_dir().join("okushiri-2d.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["fluid"][0]["spacing"] = dx.into();
+    for w in json["walls"].as_array_mut().unwrap() {
+        w["spacing"] = (dx / 2.0).into();
+    }
+    let ob = &mut json["open_boundaries"][0];
+    ob["spacing"] = dx.into();
+    ob["min_distance"] = (dx / 2.0).into();
+    Scene::from_json(&json.to_string(), &path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The resolution study (issue 11): the full run with the fluid at 0.015 m (1.56× the
+/// seed's particles); same bounds and figures as the seed-spacing run.
+#[test]
+#[ignore = "by hand: the Okushiri resolution study at 0.015 m, about 75,000 particles (30-60 CPU-min)"]
+fn by_hand_okushiri_resolution_at_0_015() {
+    full_run(okushiri_at_spacing(0.015), "okushiri-2d dx 0.015");
+}
+
+/// The resolution study at 0.0125 m (2.25× the seed's particles).
+#[test]
+#[ignore = "by hand: the Okushiri resolution study at 0.0125 m, about 108,000 particles (60-100 CPU-min)"]
+fn by_hand_okushiri_resolution_at_0_0125() {
+    full_run(okushiri_at_spacing(0.0125), "okushiri-2d dx 0.0125");
+}
+
 /// Runs `scene` (Okushiri) to its end: no leaks, exact mass, gauges against the measurement.
 fn full_run(scene: Scene, label: &str) {
     let t0 = Instant::now();

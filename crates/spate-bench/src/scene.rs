@@ -197,7 +197,22 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
         let sim = scene
             .build(&base)
             .with_context(|| format!("cannot build the scene {}", opts.path.display()))?;
-        eprintln!("  built in {:.2} s; stepping ...", built.elapsed().wall);
+        let balance = match &sim {
+            Simulation::D1(r) => r.solver.mass_balance(),
+            Simulation::D2(r) => r.solver.mass_balance(),
+        };
+        let balance = balance
+            .map(|b| {
+                format!(
+                    " (initial mass balance: {} iterations, residual {:.1e})",
+                    b.iterations, b.residual
+                )
+            })
+            .unwrap_or_default();
+        eprintln!(
+            "  built in {:.2} s{balance}; stepping ...",
+            built.elapsed().wall
+        );
         match sim {
             Simulation::D1(mut r) => step_to_end(&mut r, !opts.no_stage_times),
             Simulation::D2(mut r) => step_to_end(&mut r, !opts.no_stage_times),

@@ -217,7 +217,7 @@ pub fn reference_acceleration<const D: usize>(
 /// What [`balance_masses`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MassBalance {
-    /// Iterations run.
+    /// Applications of the summation operator: BiCGSTAB's, then the polishing Jacobi sweeps.
     pub iterations: u32,
     /// Largest remaining `|Σ m W − ρ_target| / ρ_target`.
     pub residual: f64,
@@ -237,10 +237,19 @@ pub struct SummationRows {
     pub fixed: Vec<f64>,
 }
 
-/// Adjust `mass` (multiplicatively, so masses stay positive) until the summation depth of
-/// `rows` reproduces `target` at every particle, to a relative `tolerance` or `max_iter`
-/// iterations. A Jacobi sweep `m_i ← m_i·ρ_target,i/ρ_i`: deterministic (per particle, no
-/// reduction but a max) and exact at its fixed point.
+/// Adjust `mass` until the summation depth of `rows` reproduces `target` at every particle,
+/// to a relative `tolerance` (largest `|Σ m W − ρ_target| / ρ_target`), in at most `max_iter`
+/// iterations (operator applications).
+///
+/// The system is badly conditioned for short waves (a kernel sum barely sees a mass pattern
+/// that alternates from particle to particle), so the multiplicative Jacobi sweep
+/// `m_i ← m_i·ρ_target,i/ρ_i` alone gains only about 1 % per sweep there: 2,300 sweeps on the
+/// 2-D lake, 3,000 (its cap, residual 5e-9) on Thacker. The masses are therefore first solved
+/// with BiCGSTAB on the system scaled by the target rows and the initial masses, with the
+/// row sums as a diagonal preconditioner; Jacobi sweeps then polish what it leaves. Every
+/// reduction runs over fixed chunks added in order, so the result is the same for any thread
+/// count. A mass can come out negative (a shoreline particle whose neighbours alone already
+/// give more than its depth); the caller drops such particles and balances again.
 pub fn balance_masses(
     rows: &SummationRows,
     target: &[f64],
@@ -249,27 +258,23 @@ pub fn balance_masses(
     max_iter: u32,
 ) -> MassBalance {
     use rayon::prelude::*;
-    let sums = |m: &[f64]| -> Vec<f64> {
-        (0..m.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut s = m[i] * rows.self_weight[i] + rows.fixed[i];
-                for &(j, w) in &rows.neighbours[i] {
-                    s += m[j as usize] * w;
-                }
-                s
-            })
-            .collect()
-    };
-    let mut out = MassBalance::default();
-    loop {
-        let s = sums(mass);
-        out.residual = s
-            .par_iter()
+    let residual_of = |s: &[f64]| -> f64 {
+        s.par_iter()
             .zip(target.par_iter())
             .map(|(s, t)| ((s - t) / t).abs())
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| 0.0, f64::max)
+    };
+    let mut out = MassBalance::default();
+    let krylov_budget = max_iter / 2;
+    out.iterations = krylov_solve(rows, target, mass, tolerance, krylov_budget);
+    loop {
+        let s = summation(rows, mass);
+        out.residual = residual_of(&s);
         if out.residual <= tolerance || out.iterations >= max_iter {
+            return out;
+        }
+        if mass.iter().any(|m| *m <= 0.0) {
+            // the multiplicative sweep cannot change a sign: the caller drops these
             return out;
         }
         mass.par_iter_mut()
@@ -277,6 +282,127 @@ pub fn balance_masses(
             .for_each(|(m, (s, t))| *m *= t / s);
         out.iterations += 1;
     }
+}
+
+/// `Σ_j m_j W_ij` per row, with the self and fixed terms.
+fn summation(rows: &SummationRows, m: &[f64]) -> Vec<f64> {
+    use rayon::prelude::*;
+    (0..m.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut s = m[i] * rows.self_weight[i] + rows.fixed[i];
+            for &(j, w) in &rows.neighbours[i] {
+                s += m[j as usize] * w;
+            }
+            s
+        })
+        .collect()
+}
+
+/// Dot product over fixed chunks added in order: the same bits for any thread count.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    use rayon::prelude::*;
+    const CHUNK: usize = 4096;
+    let parts: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(x, y)| x * y).sum::<f64>())
+        .collect();
+    parts.iter().sum()
+}
+
+/// Preconditioned BiCGSTAB (van der Vorst 1992) for the masses: unknowns `y = m / m_start`,
+/// rows divided by their target, so the system is `B y = c` with `B_ij = W_ij m_start,j / t_i`
+/// and `c_i = 1 − fixed_i / t_i`, and `y = 1` is the start. The preconditioner is `B`'s row
+/// sums (what the multiplicative Jacobi sweep divides by). Stops when the scaled residual's
+/// largest entry is below `tolerance`, after `budget` operator applications, or on a
+/// breakdown; writes the best iterate back to `mass`. Returns the operator applications.
+fn krylov_solve(
+    rows: &SummationRows,
+    target: &[f64],
+    mass: &mut [f64],
+    tolerance: f64,
+    budget: u32,
+) -> u32 {
+    use rayon::prelude::*;
+    let n = mass.len();
+    if n == 0 || budget < 2 {
+        return 0;
+    }
+    let start: Vec<f64> = mass.to_vec();
+    // B v: the summation of the masses start ∘ v (fixed terms excluded), over the target
+    let apply = |v: &[f64]| -> Vec<f64> {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut s = start[i] * v[i] * rows.self_weight[i];
+                for &(j, w) in &rows.neighbours[i] {
+                    s += start[j as usize] * v[j as usize] * w;
+                }
+                s / target[i]
+            })
+            .collect()
+    };
+    let c: Vec<f64> = (0..n).map(|i| 1.0 - rows.fixed[i] / target[i]).collect();
+    let ones = vec![1.0; n];
+    let diag = apply(&ones);
+    if !diag.iter().all(|d| d.is_finite() && *d > 0.0) {
+        return 1;
+    }
+    let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let mut y = ones;
+    let mut r: Vec<f64> = c.iter().zip(&diag).map(|(c, d)| c - d).collect();
+    let mut used = 1u32;
+    let mut best = (max_abs(&r), y.clone());
+    let r_hat = r.clone();
+    let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+    let mut v = vec![0.0; n];
+    let mut p = vec![0.0; n];
+    while used + 2 <= budget && best.0 > tolerance {
+        let rho_new = dot(&r_hat, &r);
+        if rho_new == 0.0 || omega == 0.0 || !rho_new.is_finite() {
+            break;
+        }
+        let beta = (rho_new / rho) * (alpha / omega);
+        rho = rho_new;
+        for i in 0..n {
+            p[i] = r[i] + beta * (p[i] - omega * v[i]);
+        }
+        let p_pre: Vec<f64> = p.iter().zip(&diag).map(|(p, d)| p / d).collect();
+        v = apply(&p_pre);
+        let den = dot(&r_hat, &v);
+        if den == 0.0 || !den.is_finite() {
+            break;
+        }
+        alpha = rho / den;
+        let s_vec: Vec<f64> = r.iter().zip(&v).map(|(r, v)| r - alpha * v).collect();
+        let s_pre: Vec<f64> = s_vec.iter().zip(&diag).map(|(s, d)| s / d).collect();
+        let t = apply(&s_pre);
+        used += 2;
+        let tt = dot(&t, &t);
+        omega = if tt > 0.0 { dot(&t, &s_vec) / tt } else { 0.0 };
+        for i in 0..n {
+            y[i] += alpha * p_pre[i] + omega * s_pre[i];
+            r[i] = s_vec[i] - omega * t[i];
+        }
+        let res = max_abs(&r);
+        if !res.is_finite() {
+            break;
+        }
+        if res < best.0 {
+            // the recursive residual drifts from the true one: check the true one
+            let by = apply(&y);
+            used += 1;
+            let true_res = max_abs(&by.iter().zip(&c).map(|(b, c)| c - b).collect::<Vec<_>>());
+            if true_res < best.0 {
+                best = (true_res, y.clone());
+            }
+        }
+    }
+    for (i, m) in mass.iter_mut().enumerate() {
+        *m = start[i] * best.1[i];
+    }
+    used
 }
 
 #[cfg(test)]
@@ -400,5 +526,100 @@ mod tests {
         assert!(r.residual <= 1e-13, "{r:?}");
         let s0 = m[0] * 0.6 + m[1] * 0.2;
         assert!((s0 - 1.0).abs() < 1e-12);
+    }
+
+    /// The summation rows of a periodic `n × n` lattice (spacing 1, h = 1.2, the solver's
+    /// ratio): the short waves of this operator are what the Jacobi sweep alone is slow on.
+    fn lattice_rows(n: usize) -> SummationRows {
+        let h = 1.2;
+        let mut neighbours = vec![Vec::new(); n * n];
+        for a in 0..n {
+            for b in 0..n {
+                for da in -3i64..=3 {
+                    for db in -3i64..=3 {
+                        let r = ((da * da + db * db) as f64).sqrt();
+                        let w = crate::kernel::w::<2>(r, h);
+                        if (da, db) == (0, 0) || w <= 0.0 {
+                            continue;
+                        }
+                        let j = (a as i64 + da).rem_euclid(n as i64) as usize * n
+                            + (b as i64 + db).rem_euclid(n as i64) as usize;
+                        neighbours[a * n + b].push((j as u32, w));
+                    }
+                }
+            }
+        }
+        SummationRows {
+            self_weight: vec![crate::kernel::w0::<2>(h); n * n],
+            neighbours,
+            fixed: vec![0.0; n * n],
+        }
+    }
+
+    #[test]
+    fn short_waves_balance_in_a_few_hundred_iterations_the_same_for_any_thread_count() {
+        let n = 40;
+        let rows = lattice_rows(n);
+        // a smooth depth plus a checkerboard of 1 part in 1000 (the slowest wave)
+        let target: Vec<f64> = (0..n * n)
+            .map(|k| {
+                let (a, b) = (k / n, k % n);
+                let sign = if (a + b) % 2 == 0 { 1.0 } else { -1.0 };
+                1.0 + 0.1 * (a as f64 * 0.3).sin() + 1e-3 * sign
+            })
+            .collect();
+        let solve = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut m = vec![1.0; n * n];
+                let r = balance_masses(&rows, &target, &mut m, 1e-13, 3000);
+                (r, m)
+            })
+        };
+        let (r1, m1) = solve(1);
+        let (r2, m2) = solve(2);
+        assert!(r1.residual <= 1e-13, "{r1:?}");
+        // the multiplicative Jacobi sweep alone, for comparison
+        let mut m = vec![1.0; n * n];
+        let mut sweeps = 0;
+        loop {
+            let s = summation(&rows, &m);
+            let res = s
+                .iter()
+                .zip(&target)
+                .map(|(s, t)| ((s - t) / t).abs())
+                .fold(0.0, f64::max);
+            if res <= 1e-13 || sweeps == 20_000 {
+                break;
+            }
+            for k in 0..m.len() {
+                m[k] *= target[k] / s[k];
+            }
+            sweeps += 1;
+        }
+        eprintln!(
+            "{} iterations against {sweeps} Jacobi sweeps",
+            r1.iterations
+        );
+        assert!(r1.iterations * 5 < sweeps, "{r1:?} against {sweeps} sweeps");
+        assert_eq!(r1, r2);
+        assert!(m1.iter().zip(&m2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn a_particle_its_neighbours_overfill_gets_a_negative_mass() {
+        // the middle particle's target is below what its neighbours alone give it
+        let rows = SummationRows {
+            self_weight: vec![0.6; 3],
+            neighbours: vec![vec![(1, 0.2)], vec![(0, 0.2), (2, 0.2)], vec![(1, 0.2)]],
+            fixed: vec![0.0; 3],
+        };
+        let target = [1.0, 0.1, 1.0];
+        let mut m = vec![1.0; 3];
+        balance_masses(&rows, &target, &mut m, 1e-13, 500);
+        assert!(m[1] < 0.0, "{m:?}");
     }
 }

@@ -429,3 +429,109 @@ fn by_hand_parma_with_splitting() {
     assert!(rows.iter().all(|r| r.5 == 0), "particles across a wall");
     assert!(splits > 0);
 }
+
+/// Where the close pairs after splits come from at the shipped 1 m radial spacing (issue 10).
+/// The monitor (`split_min_pair_over_h`) reads the step's families after the density solve,
+/// the centre daughter (the mother's slot) included, in units of each daughter's solved h.
+/// This test separates the new vertex daughters from the whole cloud and gives each close
+/// pair's `h / sqrt(m/ρ)` (h over the particle's own spacing: 1.2 on the initial lattice,
+/// 2.9 after one split; each further generation multiplies it by about 2.4, since the
+/// daughters keep `α = 0.9` of the mother's h while their area falls to `λ = 0.137` of hers).
+/// Measured 2026-12-23 to 1 s (one thread, 49 s): monitor 0.0007; 225 pairs under 0.01 h at
+/// split steps, every one between daughters of earlier splits (second-generation masses
+/// 187 and 320 kg, `h / spacing` 4.8–6.3) that were 0.02–0.05 h apart the step before and
+/// closed in by the drift; the new vertex daughters come within 0.0049 h of a particle only
+/// in the fourth generation at the front (3.5 kg, h 45–59 m at about 1 cm depth). So the
+/// pairs form in the compounded daughters' regime, not from the hexagons' placement.
+#[test]
+#[ignore = "by hand: the 1 m radial run with splitting to 1 s, close pairs after splits (about 1 min on one thread)"]
+fn by_hand_radial_close_pairs_are_not_placed_by_the_hexagons() {
+    let s = scene("radial-dam-break-2d-split");
+    let mut run = build2(&s);
+    let mut prev: std::collections::HashMap<u64, [f64; 2]> = Default::default();
+    let mut next_id_before = run.state.refinement.as_ref().unwrap().next_id;
+    let (mut monitor, mut vertex_min, mut cloud_min) =
+        (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut close_pairs = 0;
+    let mut close_ratio = f64::INFINITY;
+    run_to_output(&mut run, 2, |r, rep| {
+        let f = &r.state.fluid;
+        let Some(p) = rep.split_min_pair_over_h else {
+            prev = (0..f.len())
+                .map(|i| (f.id[i], [f.x[i][0], f.x[i][1]]))
+                .collect();
+            return;
+        };
+        monitor = monitor.min(p);
+        // cell hash at twice the median h: a pair under 0.01 h_i is far inside one cell
+        let mut hs = f.h.clone();
+        hs.sort_by(f64::total_cmp);
+        let c = 2.0 * hs[hs.len() / 2];
+        let cell =
+            |x: &nalgebra::SVector<f64, 2>| ((x[0] / c).floor() as i64, (x[1] / c).floor() as i64);
+        let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        for i in 0..f.len() {
+            grid.entry(cell(&f.x[i])).or_default().push(i);
+        }
+        let is_new = |k: usize| f.id[k] >= next_id_before;
+        // h over the particle's own spacing sqrt(m/ρ): 1.2 on the initial lattice
+        let ratio = |k: usize| f.h[k] / (f.mass[k] / f.rho[k]).sqrt();
+        for i in 0..f.len() {
+            let k = cell(&f.x[i]);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for &j in grid.get(&(k.0 + dx, k.1 + dy)).into_iter().flatten() {
+                        if j == i {
+                            continue;
+                        }
+                        let q = (f.x[i] - f.x[j]).norm() / f.h[i];
+                        if is_new(i) {
+                            vertex_min = vertex_min.min(q);
+                            if q < 0.02 {
+                                eprintln!(
+                                    "t {:.4} step {}: new vertex id {} (m {:.1}, h {:.3}, h/spacing {:.1}) at {q:.4} h from id {} ({}, m {:.1}, h {:.3}, {})",
+                                    r.state.time, r.state.step, f.id[i], f.mass[i], f.h[i], ratio(i), f.id[j],
+                                    if is_new(j) { "new" } else { "old" }, f.mass[j], f.h[j],
+                                    prev.get(&f.id[j]).map(|a| format!("moved {:.4} h this step", ((a[0] - f.x[j][0]).powi(2) + (a[1] - f.x[j][1]).powi(2)).sqrt() / f.h[i])).unwrap_or_default()
+                                );
+                            }
+                        }
+                        cloud_min = cloud_min.min(q);
+                        if q < 0.01 && j > i {
+                            close_pairs += 1;
+                            close_ratio = close_ratio.min(ratio(i).min(ratio(j)));
+                            let before = match (prev.get(&f.id[i]), prev.get(&f.id[j])) {
+                                (Some(a), Some(b)) => format!(
+                                    "{:.3} h apart the step before",
+                                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() / f.h[i]
+                                ),
+                                _ => "one placed this step".to_string(),
+                            };
+                            if close_pairs <= 12 {
+                                eprintln!(
+                                    "t {:.4} step {}: pair at {q:.4} h, masses {:.1} and {:.1} kg, h {:.2} m, h/spacing {:.1} and {:.1}, at ({:.2}, {:.2}), speeds {:.2} and {:.2} m/s; {before}",
+                                    r.state.time, r.state.step, f.mass[i], f.mass[j], f.h[i], ratio(i), ratio(j),
+                                    f.x[i][0], f.x[i][1], f.v[i].norm(), f.v[j].norm()
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        prev = (0..f.len())
+            .map(|i| (f.id[i], [f.x[i][0], f.x[i][1]]))
+            .collect();
+        next_id_before = r.state.refinement.as_ref().unwrap().next_id;
+    });
+    eprintln!("radial 1 m to 1 s: monitor {monitor:.4}, new vertex daughters at least {vertex_min:.4} h from any particle, closest pair of the cloud {cloud_min:.4} h, {close_pairs} pairs under 0.01 h at split steps, h/spacing of their particles at least {close_ratio:.1}");
+    // the close pairs are all in the daughters' regime, none between lattice particles
+    assert!(
+        close_pairs > 0,
+        "no close pair: the diagnosis no longer applies, update it"
+    );
+    assert!(
+        close_ratio > 2.5,
+        "a close pair with h/spacing {close_ratio}: not only in the daughters' regime"
+    );
+}

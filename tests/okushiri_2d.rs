@@ -312,6 +312,60 @@ fn by_hand_okushiri_resolution_at_0_0125() {
     full_run(okushiri_at_spacing(0.0125), "okushiri-2d dx 0.0125");
 }
 
+/// Does the measured input wave reach the tank at its height? The open boundary at x = 0
+/// imposes the depth `0.13535 + level` of `okushiri-wave.txt` (peak level 1.614 cm at
+/// 12.25 s); this samples the water level on y = 1.7 m at 0.1–1 m from the boundary to
+/// 14.5 s and compares each peak with the input's (issue 11: what holds the gauge peaks
+/// 14–21 % low).
+#[test]
+#[ignore = "by hand, known failure: the Okushiri run at the seed spacing to 14.5 s (about 20 CPU-min); on 2026-12-23 the level 0.1/0.3/0.6/1.0 m from the open boundary peaked 46/44/34/33 % above the input wave, 0.5-1.4 s after it"]
+fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
+    let scene = scene("okushiri-2d");
+    let mut run = build2(&scene);
+    let points: [[f64; 2]; 4] = [[0.1, 1.7], [0.3, 1.7], [0.6, 1.7], [1.0, 1.7]];
+    let mut peaks = [(f64::MIN, 0.0); 4];
+    let mut next_sample = 1u64;
+    loop {
+        let rep = run
+            .solver
+            .step(&mut run.state)
+            .unwrap_or_else(|e| panic!("numerical failure: {e}"));
+        if run.state.time >= next_sample as f64 * GAUGE_INTERVAL - 1e-9 {
+            for (k, p) in points.iter().enumerate() {
+                let eta = water_level(&run, *p, 0.0);
+                if eta > peaks[k].0 {
+                    peaks[k] = (eta, run.state.time);
+                }
+            }
+            next_sample = (run.state.time / GAUGE_INTERVAL).floor() as u64 + 1;
+        }
+        if run.state.time >= 14.5 || rep.finished {
+            break;
+        }
+    }
+    let wave = numeric_rows(&jobs_dir().join("data/okushiri-wave.txt"));
+    let (input_peak, input_t) = wave[1..]
+        .iter()
+        .map(|r| (r[1] - STILL, r[0]))
+        .fold((f64::MIN, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    let mut failures = Vec::new();
+    for (p, (eta, t)) in points.iter().zip(&peaks) {
+        let rel = eta / input_peak - 1.0;
+        eprintln!(
+            "okushiri inflow: level at ({:.1}, {:.1}) m peaks at {:.3} cm at {t:.2} s against the input's {:.3} cm at {input_t:.2} s ({:+.1} %)",
+            p[0], p[1], 100.0 * eta, 100.0 * input_peak, 100.0 * rel
+        );
+        if rel.abs() > 0.1 {
+            failures.push(format!("x = {}: {:+.1} %", p[0], 100.0 * rel));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "inflow peak off: {}",
+        failures.join("; ")
+    );
+}
+
 /// Runs `scene` (Okushiri) to its end: no leaks, exact mass, gauges against the measurement.
 fn full_run(scene: Scene, label: &str) {
     let t0 = Instant::now();

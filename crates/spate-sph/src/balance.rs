@@ -266,7 +266,9 @@ pub fn balance_masses(
     };
     let mut out = MassBalance::default();
     let krylov_budget = max_iter / 2;
-    out.iterations = krylov_solve(rows, target, mass, tolerance, krylov_budget);
+    // BiCGSTAB goes a hundred times below the tolerance where it can: two nearly equal
+    // inputs (a scene and its import) then get masses equal to 1e-13, not only sums
+    out.iterations = krylov_solve(rows, target, mass, 1e-2 * tolerance, krylov_budget);
     loop {
         let s = summation(rows, mass);
         out.residual = residual_of(&s);
@@ -358,7 +360,17 @@ fn krylov_solve(
     let (mut rho, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
     let mut v = vec![0.0; n];
     let mut p = vec![0.0; n];
-    while used + 2 <= budget && best.0 > tolerance {
+    // Within a hundred times the tolerance, stop when the best true residual has not fallen
+    // by a tenth in `STALL_NEAR` applications (the rounding of the sums, about 1e-15). No
+    // such rule far above it: there the largest residual is an over-full shoreline
+    // particle's, which stays put for hundreds of applications while its mass turns
+    // negative (stopping there dropped 244 Thacker particles instead of 170).
+    const STALL_NEAR: u32 = 24;
+    let mut tenth = (best.0, used);
+    while used + 2 <= budget
+        && best.0 > tolerance
+        && (best.0 > 100.0 * tolerance || used - tenth.1 <= STALL_NEAR)
+    {
         let rho_new = dot(&r_hat, &r);
         if rho_new == 0.0 || omega == 0.0 || !rho_new.is_finite() {
             break;
@@ -396,6 +408,9 @@ fn krylov_solve(
             let true_res = max_abs(&by.iter().zip(&c).map(|(b, c)| c - b).collect::<Vec<_>>());
             if true_res < best.0 {
                 best = (true_res, y.clone());
+            }
+            if true_res < 0.9 * tenth.0 || tenth.0 > 100.0 * tolerance {
+                tenth = (true_res.min(tenth.0), used);
             }
         }
     }

@@ -325,12 +325,30 @@ fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
     let points: [[f64; 2]; 4] = [[0.1, 1.7], [0.3, 1.7], [0.6, 1.7], [1.0, 1.7]];
     let mut peaks = [(f64::MIN, 0.0); 4];
     let mut next_sample = 1u64;
+    let end: f64 = std::env::var("SPATE_OKUSHIRI_END")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(14.5);
     loop {
         let rep = run
             .solver
             .step(&mut run.state)
             .unwrap_or_else(|e| panic!("numerical failure: {e}"));
         if run.state.time >= next_sample as f64 * GAUGE_INTERVAL - 1e-9 {
+            if next_sample % 20 == 0 {
+                // the buffer against its nominal two rows of 3.402 / 0.01875 particles
+                let ob = run.state.open.as_ref().expect("an open boundary");
+                let b = &ob.buffer;
+                let mass: f64 = b.mass.iter().sum();
+                let depth = ob.boundaries[0].values_at(run.state.time).0;
+                let nominal = 2.0 * ob.boundaries[0].length / ob.boundaries[0].spacing;
+                eprintln!(
+                    "okushiri inflow t {:.2} s: {} buffer particles (nominal {nominal:.0}), their mass {mass:.3} kg against {:.3} kg at the imposed depth {depth:.5} m",
+                    run.state.time,
+                    b.mass.len(),
+                    nominal * ob.boundaries[0].mass_per_depth * depth
+                );
+            }
             for (k, p) in points.iter().enumerate() {
                 let eta = water_level(&run, *p, 0.0);
                 if eta > peaks[k].0 {
@@ -339,7 +357,7 @@ fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
             }
             next_sample = (run.state.time / GAUGE_INTERVAL).floor() as u64 + 1;
         }
-        if run.state.time >= 14.5 || rep.finished {
+        if run.state.time >= end || rep.finished {
             break;
         }
     }

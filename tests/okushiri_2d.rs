@@ -335,7 +335,7 @@ fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
             .step(&mut run.state)
             .unwrap_or_else(|e| panic!("numerical failure: {e}"));
         if run.state.time >= next_sample as f64 * GAUGE_INTERVAL - 1e-9 {
-            if next_sample % 20 == 0 {
+            if next_sample.is_multiple_of(20) {
                 // the buffer against its nominal two rows of 3.402 / 0.01875 particles
                 let ob = run.state.open.as_ref().expect("an open boundary");
                 let b = &ob.buffer;

@@ -450,19 +450,68 @@ fn by_hand_radial_close_pairs_are_not_placed_by_the_hexagons() {
     let mut run = build2(&s);
     let mut prev: std::collections::HashMap<u64, [f64; 2]> = Default::default();
     let mut next_id_before = run.state.refinement.as_ref().unwrap().next_id;
-    let (mut monitor, mut vertex_min, mut cloud_min) =
-        (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-    let mut close_pairs = 0;
-    let mut close_ratio = f64::INFINITY;
+    let mut monitor = f64::INFINITY;
+    let mut c = ClosePairs::default();
     run_to_output(&mut run, 2, |r, rep| {
         let f = &r.state.fluid;
-        let Some(p) = rep.split_min_pair_over_h else {
-            prev = (0..f.len())
-                .map(|i| (f.id[i], [f.x[i][0], f.x[i][1]]))
-                .collect();
-            return;
-        };
-        monitor = monitor.min(p);
+        if let Some(p) = rep.split_min_pair_over_h {
+            monitor = monitor.min(p);
+            c.scan(r, next_id_before, &prev);
+        }
+        prev = (0..f.len())
+            .map(|i| (f.id[i], [f.x[i][0], f.x[i][1]]))
+            .collect();
+        next_id_before = r.state.refinement.as_ref().unwrap().next_id;
+    });
+    eprintln!("radial 1 m to 1 s: monitor {monitor:.4}, new vertex daughters at least {:.4} h from any particle, closest pair of the cloud {:.4} h, {} pairs under 0.01 h at split steps, h/spacing of their particles at least {:.1}",
+        c.vertex_min, c.cloud_min, c.count, c.ratio
+    );
+    // the close pairs are all in the daughters' regime, none between lattice particles
+    assert!(
+        c.count > 0,
+        "no close pair: the diagnosis no longer applies, update it"
+    );
+    assert!(
+        c.ratio > 2.5,
+        "a close pair with h/spacing {}: not only in the daughters' regime",
+        c.ratio
+    );
+}
+
+/// What [`by_hand_radial_close_pairs_are_not_placed_by_the_hexagons`] gathers over the split
+/// steps.
+struct ClosePairs {
+    /// Nearest particle to a vertex daughter placed this step, over h.
+    vertex_min: f64,
+    /// Closest pair of the whole cloud, over h.
+    cloud_min: f64,
+    /// Pairs under 0.01 h.
+    count: usize,
+    /// Smallest `h / sqrt(m/ρ)` of a particle in such a pair.
+    ratio: f64,
+}
+
+impl Default for ClosePairs {
+    fn default() -> Self {
+        ClosePairs {
+            vertex_min: f64::INFINITY,
+            cloud_min: f64::INFINITY,
+            count: 0,
+            ratio: f64::INFINITY,
+        }
+    }
+}
+
+impl ClosePairs {
+    /// Every pair of `r`'s fluid after a split step; particles with ids from `next_id_before`
+    /// are this step's vertex daughters, `prev` holds the positions a step before.
+    fn scan(
+        &mut self,
+        r: &Run<2>,
+        next_id_before: u64,
+        prev: &std::collections::HashMap<u64, [f64; 2]>,
+    ) {
+        let f = &r.state.fluid;
         // cell hash at twice the median h: a pair under 0.01 h_i is far inside one cell
         let mut hs = f.h.clone();
         hs.sort_by(f64::total_cmp);
@@ -486,20 +535,20 @@ fn by_hand_radial_close_pairs_are_not_placed_by_the_hexagons() {
                         }
                         let q = (f.x[i] - f.x[j]).norm() / f.h[i];
                         if is_new(i) {
-                            vertex_min = vertex_min.min(q);
+                            self.vertex_min = self.vertex_min.min(q);
                             if q < 0.02 {
                                 eprintln!(
-                                    "t {:.4} step {}: new vertex id {} (m {:.1}, h {:.3}, h/spacing {:.1}) at {q:.4} h from id {} ({}, m {:.1}, h {:.3}, {})",
-                                    r.state.time, r.state.step, f.id[i], f.mass[i], f.h[i], ratio(i), f.id[j],
-                                    if is_new(j) { "new" } else { "old" }, f.mass[j], f.h[j],
-                                    prev.get(&f.id[j]).map(|a| format!("moved {:.4} h this step", ((a[0] - f.x[j][0]).powi(2) + (a[1] - f.x[j][1]).powi(2)).sqrt() / f.h[i])).unwrap_or_default()
-                                );
+                                "t {:.4} step {}: new vertex id {} (m {:.1}, h {:.3}, h/spacing {:.1}) at {q:.4} h from id {} ({}, m {:.1}, h {:.3}, {})",
+                                r.state.time, r.state.step, f.id[i], f.mass[i], f.h[i], ratio(i), f.id[j],
+                                if is_new(j) { "new" } else { "old" }, f.mass[j], f.h[j],
+                                prev.get(&f.id[j]).map(|a| format!("moved {:.4} h this step", ((a[0] - f.x[j][0]).powi(2) + (a[1] - f.x[j][1]).powi(2)).sqrt() / f.h[i])).unwrap_or_default()
+                            );
                             }
                         }
-                        cloud_min = cloud_min.min(q);
+                        self.cloud_min = self.cloud_min.min(q);
                         if q < 0.01 && j > i {
-                            close_pairs += 1;
-                            close_ratio = close_ratio.min(ratio(i).min(ratio(j)));
+                            self.count += 1;
+                            self.ratio = self.ratio.min(ratio(i).min(ratio(j)));
                             let before = match (prev.get(&f.id[i]), prev.get(&f.id[j])) {
                                 (Some(a), Some(b)) => format!(
                                     "{:.3} h apart the step before",
@@ -507,31 +556,17 @@ fn by_hand_radial_close_pairs_are_not_placed_by_the_hexagons() {
                                 ),
                                 _ => "one placed this step".to_string(),
                             };
-                            if close_pairs <= 12 {
+                            if self.count <= 12 {
                                 eprintln!(
-                                    "t {:.4} step {}: pair at {q:.4} h, masses {:.1} and {:.1} kg, h {:.2} m, h/spacing {:.1} and {:.1}, at ({:.2}, {:.2}), speeds {:.2} and {:.2} m/s; {before}",
-                                    r.state.time, r.state.step, f.mass[i], f.mass[j], f.h[i], ratio(i), ratio(j),
-                                    f.x[i][0], f.x[i][1], f.v[i].norm(), f.v[j].norm()
-                                );
+                                "t {:.4} step {}: pair at {q:.4} h, masses {:.1} and {:.1} kg, h {:.2} m, h/spacing {:.1} and {:.1}, at ({:.2}, {:.2}), speeds {:.2} and {:.2} m/s; {before}",
+                                r.state.time, r.state.step, f.mass[i], f.mass[j], f.h[i], ratio(i), ratio(j),
+                                f.x[i][0], f.x[i][1], f.v[i].norm(), f.v[j].norm()
+                            );
                             }
                         }
                     }
                 }
             }
         }
-        prev = (0..f.len())
-            .map(|i| (f.id[i], [f.x[i][0], f.x[i][1]]))
-            .collect();
-        next_id_before = r.state.refinement.as_ref().unwrap().next_id;
-    });
-    eprintln!("radial 1 m to 1 s: monitor {monitor:.4}, new vertex daughters at least {vertex_min:.4} h from any particle, closest pair of the cloud {cloud_min:.4} h, {close_pairs} pairs under 0.01 h at split steps, h/spacing of their particles at least {close_ratio:.1}");
-    // the close pairs are all in the daughters' regime, none between lattice particles
-    assert!(
-        close_pairs > 0,
-        "no close pair: the diagnosis no longer applies, update it"
-    );
-    assert!(
-        close_ratio > 2.5,
-        "a close pair with h/spacing {close_ratio}: not only in the daughters' regime"
-    );
+    }
 }

@@ -292,13 +292,21 @@ fn summation(rows: &SummationRows, m: &[f64]) -> Vec<f64> {
     (0..m.len())
         .into_par_iter()
         .map(|i| {
-            let mut s = m[i] * rows.self_weight[i] + rows.fixed[i];
-            for &(j, w) in &rows.neighbours[i] {
-                s += m[j as usize] * w;
-            }
-            s
+            row_sum(rows, i, m[i] * rows.self_weight[i] + rows.fixed[i], |j| {
+                m[j]
+            })
         })
         .collect()
+}
+
+/// `own + Σ_j mass(j) W_ij` over row `i`'s fluid neighbours, in their fixed order.
+#[inline]
+fn row_sum(rows: &SummationRows, i: usize, own: f64, mass: impl Fn(usize) -> f64) -> f64 {
+    let mut s = own;
+    for &(j, w) in &rows.neighbours[i] {
+        s += mass(j as usize) * w;
+    }
+    s
 }
 
 /// Dot product over fixed chunks added in order: the same bits for any thread count.
@@ -337,11 +345,8 @@ fn krylov_solve(
         (0..n)
             .into_par_iter()
             .map(|i| {
-                let mut s = start[i] * v[i] * rows.self_weight[i];
-                for &(j, w) in &rows.neighbours[i] {
-                    s += start[j as usize] * v[j as usize] * w;
-                }
-                s / target[i]
+                let own = start[i] * v[i] * rows.self_weight[i];
+                row_sum(rows, i, own, |j| start[j] * v[j]) / target[i]
             })
             .collect()
     };
@@ -527,14 +532,18 @@ mod tests {
         assert!(full.front(0.6).is_none());
     }
 
-    #[test]
-    fn masses_reproduce_the_target_summation() {
-        // three particles in a row, neighbours weighted 0.2, self 0.6
-        let rows = SummationRows {
+    /// Three particles in a row, neighbours weighted 0.2, self 0.6.
+    fn three_in_a_row() -> SummationRows {
+        SummationRows {
             self_weight: vec![0.6; 3],
             neighbours: vec![vec![(1, 0.2)], vec![(0, 0.2), (2, 0.2)], vec![(1, 0.2)]],
             fixed: vec![0.0; 3],
-        };
+        }
+    }
+
+    #[test]
+    fn masses_reproduce_the_target_summation() {
+        let rows = three_in_a_row();
         let target = [1.0, 1.1, 1.3];
         let mut m = vec![1.0; 3];
         let r = balance_masses(&rows, &target, &mut m, 1e-13, 500);
@@ -627,11 +636,7 @@ mod tests {
     #[test]
     fn a_particle_its_neighbours_overfill_gets_a_negative_mass() {
         // the middle particle's target is below what its neighbours alone give it
-        let rows = SummationRows {
-            self_weight: vec![0.6; 3],
-            neighbours: vec![vec![(1, 0.2)], vec![(0, 0.2), (2, 0.2)], vec![(1, 0.2)]],
-            fixed: vec![0.0; 3],
-        };
+        let rows = three_in_a_row();
         let target = [1.0, 0.1, 1.0];
         let mut m = vec![1.0; 3];
         balance_masses(&rows, &target, &mut m, 1e-13, 500);

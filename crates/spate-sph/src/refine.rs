@@ -496,8 +496,10 @@ fn spread_orientations<const D: usize>(
         for k in 0..SPREAD_TURNS {
             let offsets = hexagon::<D>(theta_v + k as f64 * step);
             let points = offsets.map(|o| xi + o * (eta * hi));
-            let wall = points.map(|p| crate::walls::distance_to_nearest(walls, &p));
-            let gap = wall.iter().cloned().fold(f64::INFINITY, f64::min);
+            let gap = points
+                .iter()
+                .map(|p| crate::walls::distance_to_nearest(walls, p))
+                .fold(f64::INFINITY, f64::min);
             if k == 0 {
                 flow_gap = gap;
             }

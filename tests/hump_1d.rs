@@ -10,7 +10,7 @@
 
 use crate::support;
 use spate_exact::{depth_errors_1d, Exact1D, HumpFlow, Parabola, G_SPATE};
-use spate_scene::{Run, Scene};
+use spate_scene::Scene;
 use std::collections::HashMap;
 use support::*;
 
@@ -44,26 +44,6 @@ fn without_open_boundaries(name: &str) -> Scene {
     let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
     json.as_object_mut().unwrap().remove("open_boundaries");
     Scene::from_json(&json.to_string(), &path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// Shepard depth at `x` from the particles within 2h (cubic-spline weights as in the output
-/// crate's gauges); 0 where no particle reaches.
-fn shepard_depth(run: &Run<1>, x: f64) -> f64 {
-    let f = &run.state.fluid;
-    let (mut s0, mut sd) = (0.0, 0.0);
-    for i in 0..f.len() {
-        let r = (f.x[i][0] - x).abs();
-        if r < 2.0 * f.h[i] && f.rho[i] > 0.0 {
-            let vw = f.mass[i] / f.rho[i] * spate_sph::kernel::w::<1>(r, f.h[i]);
-            s0 += vw;
-            sd += vw * depth(run, i);
-        }
-    }
-    if s0 > 0.0 {
-        sd / s0
-    } else {
-        0.0
-    }
 }
 
 #[test]

@@ -16,6 +16,7 @@ mod lake_at_rest;
 mod lake_at_rest_beds;
 mod okushiri_2d;
 mod okushiri_raster;
+mod open_boundary_wave;
 mod radial_dam_break_2d;
 mod refinement;
 mod thacker_2d;

@@ -72,3 +72,23 @@ pub fn all_finite<const D: usize>(run: &Run<D>) -> bool {
             .chain(&f.v)
             .all(|p| p.iter().all(|c| c.is_finite()))
 }
+
+/// Shepard depth at `x` from the particles within 2h (cubic-spline weights as in the output
+/// crate's gauges); 0 where no particle reaches.
+pub fn shepard_depth(run: &Run<1>, x: f64) -> f64 {
+    let f = &run.state.fluid;
+    let (mut s0, mut sd) = (0.0, 0.0);
+    for i in 0..f.len() {
+        let r = (f.x[i][0] - x).abs();
+        if r < 2.0 * f.h[i] && f.rho[i] > 0.0 {
+            let vw = f.mass[i] / f.rho[i] * spate_sph::kernel::w::<1>(r, f.h[i]);
+            s0 += vw;
+            sd += vw * depth(run, i);
+        }
+    }
+    if s0 > 0.0 {
+        sd / s0
+    } else {
+        0.0
+    }
+}

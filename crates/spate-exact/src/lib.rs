@@ -15,6 +15,7 @@
 //! | Thacker planar surface in a paraboloid (2-D) | [`thacker::ThackerPlanar`] | Thacker (1981); SWASHES; SCHEME.md §13.4 |
 //! | Lake at rest (1-D / 2-D) | [`lake`] | trivial steady state |
 //! | Steady flow over a bump: supercritical, subcritical, transcritical (1-D) | [`hump::HumpFlow`] | Goutal & Maurel (1997); SWASHES; SCHEME.md §13.3 |
+//! | Simple wave from an imposed depth series at one end of a flat channel (1-D) | [`simple_wave::SimpleWave`] | characteristics, Stoker (1957) ch. 10 |
 //! | Radial (cylindrical) dam break, fine 1-D FV reference | [`radial`] | MUSCL–HLL in r-weighted conservative form |
 //!
 //! The sampler traits [`Exact1D`] and [`Exact2D`] give every solution a uniform interface, and
@@ -43,6 +44,7 @@ pub mod hump;
 pub mod lake;
 pub mod norms;
 pub mod radial;
+pub mod simple_wave;
 pub mod thacker;
 
 pub use dambreak::{DamBreak, Ritter, Stoker};
@@ -53,6 +55,7 @@ pub use norms::{
     depth_errors_1d, depth_errors_2d, velocity_errors_1d, velocity_errors_2d, ErrorNorms,
 };
 pub use radial::{Geometry, Limiter, RadialDamBreak, RadialProfile, RadialSolution};
+pub use simple_wave::SimpleWave;
 pub use thacker::ThackerPlanar;
 
 /// Gravitational acceleration used by Spate (m/s²). The solutions take `g` as a parameter;

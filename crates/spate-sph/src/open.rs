@@ -24,6 +24,9 @@
 //!   boundary reads its nominal depth;
 //! * a subcritical inflow spawns its particles with the imposed depth (so it delivers the
 //!   imposed discharge), not with the buffer's invariant depth (see [`OpenBoundaries::exchange`]).
+//! * the water's state that the invariants start from is interpolated at the boundary point
+//!   beside each buffer particle, not at the particle, so a column of buffer particles moves
+//!   as one (see [`OpenBoundaries::update`]).
 
 use crate::kernel::w;
 use crate::neighbours::CellGrid;
@@ -382,7 +385,8 @@ impl<const D: usize> OpenBoundaries<D> {
 
     /// Set the buffer particles' velocities and depths from the water and the boundary
     /// conditions at time `t` (SCHEME.md §8.2): Shepard interpolation from the fluid with
-    /// `2·h0`, then, in the boundary's frame (`u_n = v·n` inward, `u_t` along it):
+    /// `2·h0` at the boundary point beside the buffer particle (`x − ξ n`, see below), then,
+    /// in the boundary's frame (`u_n = v·n` inward, `u_t` along it):
     ///
     /// | boundary | regime | imposed | from the water |
     /// |---|---|---|---|
@@ -393,21 +397,32 @@ impl<const D: usize> OpenBoundaries<D> {
     ///
     /// Both velocity levels get the same treatment. Each buffer particle is independent,
     /// and the fluid particles are visited in a fixed order, so the result is deterministic.
+    ///
+    /// Deviation from the reference, which interpolates at the buffer particle itself: the
+    /// water's state `(d_I, v_I)` is read at the boundary point beside the particle, so the
+    /// buffer particles of one column (same position along the boundary) share it and move
+    /// together. Read at each particle, the two rows sampled the water at different depths
+    /// into it, got different invariant velocities, and squeezed and stretched between each
+    /// other; the particles they handed over then set off a ripple of about 16 spacings. On a
+    /// flat 1-D channel driven by the Okushiri input wave (imposed level), the level's RMS
+    /// error 0.1 m from the boundary against the exact simple wave fell from 0.100 to 0.033 cm
+    /// (`tests/open_boundary_wave.rs`).
     pub fn update(&mut self, fluid: &Fluid<D>, t: f64, g: f64, rho_w: f64) {
         if self.buffer.is_empty() {
             return;
         }
-        // only the water near a boundary can reach a buffer particle
+        // only the water within the interpolation kernel's reach (4·h0) of a boundary point
         let reach_max = self
             .boundaries
             .iter()
-            .map(|b| 4.0 * b.h0 + 2.0 * b.spacing)
+            .map(|b| 4.0 * b.h0)
             .fold(0.0, f64::max);
         let near: Vec<usize> = (0..fluid.len())
             .filter(|&j| {
-                self.boundaries
-                    .iter()
-                    .any(|b| b.xi(&fluid.x[j]) < 4.0 * b.h0 + 2.0 * b.spacing)
+                self.boundaries.iter().any(|b| {
+                    let xi = b.xi(&fluid.x[j]);
+                    xi > -4.0 * b.h0 && xi < 4.0 * b.h0
+                })
             })
             .collect();
         let pts: Vec<Vector<D>> = near.iter().map(|&j| fluid.x[j]).collect();
@@ -419,7 +434,8 @@ impl<const D: usize> OpenBoundaries<D> {
             let bd = &self.boundaries[b.boundary[k] as usize];
             let (d_bc, u_bc) = values[b.boundary[k] as usize];
             let hb = 2.0 * bd.h0;
-            let xk = b.x[k];
+            // the boundary point beside the buffer particle
+            let xk = b.x[k] - bd.normal * bd.xi(&b.x[k]);
             let (mut s0, mut sd) = (0.0, 0.0);
             let mut sv = Vector::<D>::zeros();
             let mut svh = Vector::<D>::zeros();

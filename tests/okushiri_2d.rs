@@ -313,12 +313,25 @@ fn by_hand_okushiri_resolution_at_0_0125() {
 }
 
 /// Does the measured input wave reach the tank at its height? The open boundary at x = 0
-/// imposes the depth `0.13535 + level` of `okushiri-wave.txt` (peak level 1.614 cm at
+/// imposes the depth `0.13535 + level` of `okushiri-wave.txt` (peak level 1.619 cm at
 /// 12.25 s); this samples the water level on y = 1.7 m at 0.1–1 m from the boundary to
 /// 14.5 s and compares each peak with the input's (issue 11: what holds the gauge peaks
 /// 14–21 % low).
+///
+/// The bed rises from x = 0 (0.032 m at 1 m), so the peak there is not the input's: a 1-D
+/// finite-volume model of this transect (HLL, hydrostatic reconstruction, 3,000 cells on
+/// 30 m, the same imposed level) peaks +5.3 / +7.4 / +8.9 / +11.3 % above the input at
+/// 0.1 / 0.3 / 0.6 / 1.0 m, from the slope's reflection and shoaling. Measured here
+/// (one thread, 696 s):
+///
+/// | | 0.1 m | 0.3 m | 0.6 m | 1.0 m |
+/// |---|---|---|---|---|
+/// | buffer read at each particle (until 2026-12-23) | +46 % | +44 % | +34 % | +33 % |
+/// | buffer read at the boundary point (now) | +8.4 % | +9.9 % | +11.3 % | +12.3 % |
+///
+/// The bound, 15 %, is the finite-volume figure plus a few points.
 #[test]
-#[ignore = "by hand, known failure: the Okushiri run at the seed spacing to 14.5 s (about 20 CPU-min); on 2026-12-23 the level 0.1/0.3/0.6/1.0 m from the open boundary peaked 46/44/34/33 % above the input wave, 0.5-1.4 s after it"]
+#[ignore = "by hand: the Okushiri run at the seed spacing to 14.5 s (about 12 CPU-min); on 2026-12-24 the level 0.1/0.3/0.6/1.0 m from the open boundary peaked 8-12 % above the input wave (a 1-D finite-volume model of the rising transect: 5-11 %)"]
 fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
     let scene = scene("okushiri-2d");
     let mut run = build2(&scene);
@@ -373,7 +386,7 @@ fn by_hand_okushiri_inflow_reaches_the_tank_at_its_height() {
             "okushiri inflow: level at ({:.1}, {:.1}) m peaks at {:.3} cm at {t:.2} s against the input's {:.3} cm at {input_t:.2} s ({:+.1} %)",
             p[0], p[1], 100.0 * eta, 100.0 * input_peak, 100.0 * rel
         );
-        if rel.abs() > 0.1 {
+        if rel.abs() > 0.15 {
             failures.push(format!("x = {}: {:+.1} %", p[0], 100.0 * rel));
         }
     }

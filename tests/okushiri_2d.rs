@@ -8,8 +8,10 @@
 //!   (`tests/data/okushiri/gauges_ch5_ch7_ch9_m.csv`): RMS difference over 10–22 s, and the
 //!   height and time of the peak in the first 22.5 s. Reference SWE-SPH (Vacondio) figures
 //!   from SCHEME.md §15: peaks 19–27 % low and 0.56–0.75 s late, RMS 0.43–0.50 cm. Spate's
-//!   first run gave RMS 0.43/0.47/0.47 cm and peaks −23/−13/−21 %, −0.25/+0.60/+0.45 s; the
-//!   bounds are RMS < 0.6 cm, peak within 30 % and 0.8 s.
+//!   first run gave RMS 0.43/0.47/0.47 cm and peaks −23/−13/−21 %, −0.25/+0.60/+0.45 s.
+//!   Since 2026-12-24 (the open boundary reads the water at the boundary point, and the bed
+//!   has the Manning n = 0.01 of a smooth laboratory model instead of PySPH's 0.025) the
+//!   bounds are issue 11's targets for the peaks: within 10 % and 0.3 s; RMS < 0.45 cm.
 //! * What runs now: the inputs committed with the scene are complete (bed, input wave,
 //!   measured gauges), and the scene without its `open_boundaries` builds with the expected
 //!   particle counts.
@@ -494,14 +496,15 @@ fn full_run(scene: Scene, label: &str) {
             100.0 * rel,
             t_sim - t_meas
         );
-        // Vacondio's SWE-SPH: RMS 0.43–0.50 cm, peaks −19 to −27 %, 0.56–0.75 s late
-        if rms >= 0.006 {
-            failures.push(format!("{name}: RMS {:.3} cm ≥ 0.6 cm", 100.0 * rms));
+        // Vacondio's SWE-SPH: RMS 0.43–0.50 cm, peaks −19 to −27 %, 0.56–0.75 s late;
+        // issue 11's targets: peaks within 10 % and 0.3 s, RMS ≤ 0.35 cm (not reached)
+        if rms >= 0.0045 {
+            failures.push(format!("{name}: RMS {:.3} cm ≥ 0.45 cm", 100.0 * rms));
         }
-        if rel.abs() >= 0.3 {
+        if rel.abs() >= 0.1 {
             failures.push(format!("{name}: peak off by {:+.0} %", 100.0 * rel));
         }
-        if (t_sim - t_meas).abs() >= 0.8 {
+        if (t_sim - t_meas).abs() >= 0.3 {
             failures.push(format!("{name}: peak {:+.2} s off", t_sim - t_meas));
         }
     }

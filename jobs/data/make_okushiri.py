@@ -15,9 +15,12 @@ this script's folder:
 - okushiri-bed.txt: Spate's bed file `x y b n h_b area`, one row per bathymetry node
   (393 x 244 = 95,892 on the 0.014 m grid). The source z is the still-water depth, positive
   downwards; Spate wants an elevation, with the datum at the tank floor at x = 0 (where the
-  still water is 0.13535 m deep, the guide's surface): b = 0.13535 - z. Manning n = 0.025,
-  h_b = 0.0168 (1.2 x 0.014), area = 0.014^2 = 1.96e-4 (the PySPH copy's values,
-  SCHEME.md 13.5).
+  still water is 0.13535 m deep, the guide's surface): b = 0.13535 - z. Manning n = 0.01,
+  the roughness of a smooth laboratory model (Chow 1959: glass 0.010, smooth cement 0.011;
+  the guide's own bed file is not public, and the PySPH copy's 0.025 is PySPH's default for
+  natural channels; measured on 2026-12-24, 0.025 held the gauge peaks 12-20 % low, see
+  docs/benchmarks.md). h_b = 0.0168 (1.2 x 0.014), area = 0.014^2 = 1.96e-4 (the PySPH
+  copy's values, SCHEME.md 13.5).
 - okushiri-wave.txt: the input wave at x = 0 as the open boundary's time series, in the
   SWE-SPHysics `tsunami_obc` layout: first line the row count (451), then `t depth velocity`
   with depth = 0.13535 + level and velocity 0 (only the depth is imposed at an outflow).
@@ -34,7 +37,7 @@ import sys
 from decimal import Decimal
 
 DATUM = Decimal("0.13535")  # still-water depth at x = 0 (m)
-MANNING = "0.025"
+MANNING = "0.01"
 H_B = "0.0168"
 AREA = "0.000196"
 GRID = Decimal("0.014")

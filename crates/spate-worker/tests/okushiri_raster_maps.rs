@@ -102,7 +102,9 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
             100.0 * rel,
             t_sim - t_meas
         );
-        if rms >= 0.006 || rel.abs() >= 0.3 || (t_sim - t_meas).abs() >= 0.8 {
+        // the bounds of tests/okushiri_2d.rs since 2026-12-24 (Manning 0.01; this run from the
+        // raster has the same bottom particles, but was not re-run with them yet)
+        if rms >= 0.0045 || rel.abs() >= 0.1 || (t_sim - t_meas).abs() >= 0.3 {
             failures.push(format!(
                 "{name}: RMS {:.3} cm, peak {:+.0} %, {:+.2} s",
                 100.0 * rms,

@@ -405,7 +405,7 @@ impl<const D: usize> OpenBoundaries<D> {
     /// into it, got different invariant velocities, and squeezed and stretched between each
     /// other; the particles they handed over then set off a ripple of about 16 spacings. On a
     /// flat 1-D channel driven by the Okushiri input wave (imposed level), the level's RMS
-    /// error 0.1 m from the boundary against the exact simple wave fell from 0.100 to 0.033 cm
+    /// error 0.1 m from the boundary against the exact simple wave fell from 0.076 to 0.032 cm
     /// (`tests/open_boundary_wave.rs`).
     pub fn update(&mut self, fluid: &Fluid<D>, t: f64, g: f64, rho_w: f64) {
         if self.buffer.is_empty() {

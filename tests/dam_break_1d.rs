@@ -15,38 +15,18 @@
 use crate::support;
 use spate_exact::{ErrorNorms, Ritter, Stoker};
 use spate_scene::{Bed, BedBalanceSpec, BedBlock, Scene};
-use spate_sph::kernel::w;
 use support::*;
 
 /// Output times of the seed cases (interval 10 s): outputs 1..=5 are 10..50 s.
 const OUTPUTS: u64 = 5;
 const LENGTH: f64 = 2000.0;
 
-/// Shepard-interpolated depth of the run at `x` (0 where no particle reaches).
-fn depth_at(run: &spate_scene::Run<1>, x: f64) -> f64 {
-    let f = &run.state.fluid;
-    let (mut s0, mut sd) = (0.0, 0.0);
-    for j in 0..f.len() {
-        let r = (x - f.x[j][0]).abs();
-        if r < 2.0 * f.h[j] {
-            let vw = f.mass[j] / f.rho[j] * w::<1>(r, f.h[j]);
-            s0 += vw;
-            sd += vw * depth(run, j);
-        }
-    }
-    if s0 > 0.0 {
-        sd / s0
-    } else {
-        0.0
-    }
-}
-
 /// Relative depth errors over the whole channel, on a 1 m grid of points.
 fn whole_domain(run: &spate_scene::Run<1>, exact: impl Fn(f64) -> f64) -> ErrorNorms {
     let n = LENGTH as usize;
     ErrorNorms::from_pairs((0..n).map(|k| {
         let x = k as f64 + 0.5;
-        (depth_at(run, x), exact(x))
+        (shepard_depth(run, x), exact(x))
     }))
 }
 

@@ -40,25 +40,6 @@ fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/okushiri")
 }
 
-/// Rows of numbers of a text file: whitespace or commas, `#` comments, blank lines skipped.
-fn numeric_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .lines()
-        .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
-        .filter(|l| !l.is_empty())
-        .map(|l| {
-            l.split(|c: char| c == ',' || c.is_whitespace())
-                .filter(|s| !s.is_empty())
-                .map(|s| {
-                    s.parse()
-                        .unwrap_or_else(|_| panic!("{s} in {}", path.display()))
-                })
-                .collect()
-        })
-        .collect()
-}
-
 /// The measured series: `(t, [eta5, eta7, eta9])` in s and m.
 fn measured() -> Vec<(f64, [f64; 3])> {
     numeric_rows(&data_dir().join("gauges_ch5_ch7_ch9_m.csv"))
@@ -267,7 +248,7 @@ fn describe_leak(r: &Run<2>, prev: &spate_sph::Fluid<2>, i: usize, dt: f64) -> S
 }
 
 #[test]
-#[ignore = "tier 2: the full 22.5 s Okushiri run, 48,222 particles (10-25 min)"]
+#[ignore = "tier 2: the full 22.5 s Okushiri run, 48,222 particles, 8,661 steps (29 min on one thread, 2026-12-24)"]
 fn tier2_okushiri_gauges_follow_the_measured_wave_without_leaks() {
     full_run(scene("okushiri-2d"), "okushiri-2d");
 }

@@ -43,19 +43,12 @@ fn channel() -> Scene {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The imposed depths `(t, d)` of the shipped series (first line the row count).
+/// The imposed depths `(t, d)` of the shipped series (its first row is the row count).
 fn imposed_series() -> Vec<(f64, f64)> {
-    let path = jobs_dir().join("data/okushiri-wave.txt");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
-    text.lines()
-        .filter(|l| !l.trim_start().starts_with('#'))
-        .filter_map(|l| {
-            let v: Vec<f64> = l
-                .split_whitespace()
-                .filter_map(|w| w.parse().ok())
-                .collect();
-            (v.len() == 3).then(|| (v[0], v[1]))
-        })
+    numeric_rows(&jobs_dir().join("data/okushiri-wave.txt"))
+        .into_iter()
+        .filter(|r| r.len() == 3)
+        .map(|r| (r[0], r[1]))
         .collect()
 }
 

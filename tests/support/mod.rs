@@ -92,3 +92,22 @@ pub fn shepard_depth(run: &Run<1>, x: f64) -> f64 {
         0.0
     }
 }
+
+/// Rows of numbers of a text file: whitespace or commas, `#` comments, blank lines skipped.
+pub fn numeric_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
+        .filter(|l| !l.is_empty())
+        .map(|l| {
+            l.split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|s| !s.is_empty())
+                .map(|s| {
+                    s.parse()
+                        .unwrap_or_else(|_| panic!("{s} in {}", path.display()))
+                })
+                .collect()
+        })
+        .collect()
+}

@@ -142,6 +142,43 @@ fn okushiri_inputs_are_committed_and_complete() {
     }
 }
 
+/// How far the measured gauges are from still water before any wave can reach them: the
+/// floor under issue 11's RMS target (≤ 0.35 cm over 10–22 s). The input stays within
+/// 0.05 cm of still water until `t1`; no long wave outruns `√(g·0.13535)` (the tank's
+/// deepest water, at the boundary), so nothing of it reaches x = 4.521 m before
+/// `t1 + 4.521/√(g·0.13535)` ≈ 7.5 s (`t1` = 3.55 s). Until then the three gauges read 0.23–0.51 /
+/// −0.12–0.51 / 0.05–0.41 cm: RMS 0.39 / 0.32 / 0.28 cm (a gauge offset and drift, or motion left in
+/// the tank; the benchmark does not say which).
+#[test]
+fn okushiri_measured_gauges_are_off_still_water_before_the_wave_arrives() {
+    let wave = numeric_rows(&jobs_dir().join("data/okushiri-wave.txt"));
+    let t1 = wave[1..]
+        .iter()
+        .find(|r| (r[1] - STILL).abs() > 5e-4)
+        .map(|r| r[0])
+        .unwrap();
+    let arrival = t1 + 4.521 / (9.81f64 * STILL).sqrt();
+    assert!(
+        arrival > 7.4 && arrival < 7.55,
+        "earliest arrival {arrival} s"
+    );
+    let m = measured();
+    let before: Vec<&(f64, [f64; 3])> = m.iter().filter(|s| s.0 < arrival).collect();
+    let mut rms = [0.0; 3];
+    for (k, r) in rms.iter_mut().enumerate() {
+        *r = (before.iter().map(|s| s.1[k].powi(2)).sum::<f64>() / before.len() as f64).sqrt();
+    }
+    eprintln!(
+        "measured gauges 5/7/9 before the earliest arrival ({arrival:.2} s): RMS {:.3} / {:.3} / {:.3} cm off still water",
+        100.0 * rms[0],
+        100.0 * rms[1],
+        100.0 * rms[2]
+    );
+    for (k, expect) in [0.0039, 0.0032, 0.0028].iter().enumerate() {
+        assert!((rms[k] - expect).abs() < 1e-4, "gauge {k}: {}", rms[k]);
+    }
+}
+
 #[test]
 fn okushiri_scene_builds_without_its_open_boundary() {
     let scene = okushiri_without_open_boundary();

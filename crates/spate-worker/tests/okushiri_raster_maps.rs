@@ -1,8 +1,10 @@
 //! The Okushiri benchmark run from its terrain raster through the worker (gauges and flood
 //! maps as a user gets them): the gauge series against the measured ones (the bounds of
 //! tests/okushiri_2d.rs), and the run-up read from the maximum-surface map at the three
-//! points of `OBS_RUNUP.txt`, printed beside the six measured runs (reported, not bounded:
-//! two of the three points are not reached yet). A full 22.5 s run (10–25 min), so it is run by hand:
+//! points of `OBS_RUNUP.txt`, printed beside the six measured runs and bounded from below
+//! (each point reached within one cell, at 80 % of the measured mean or more; no upper
+//! bound yet). A full 22.5 s run (10–25 min alone, 70 min for 18.4 s beside two other runs),
+//! so it is run by hand:
 //!
 //! ```sh
 //! cargo test --release -p spate-worker --test integration okushiri_raster_maps:: -- --ignored --nocapture
@@ -150,15 +152,18 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
             at.map_or("dry".into(), |v| format!("{v:.4}")),
             near.map_or("dry".into(), |v| format!("{v:.4}"))
         );
-        if near.is_some() {
-            reached += 1;
+        match near {
+            Some(v) if v >= 0.8 * mean => reached += 1,
+            _ => failures.push(format!(
+                "run-up at ({x}, {y}): {} within one cell, below 80 % of the measured {mean:.4} m",
+                near.map_or("dry".into(), |v| format!("{v:.4} m"))
+            )),
         }
     }
-    // measured 2026-12-18 (reference bed terms): the first point 0.0769 m against 0.0896 m
-    // (−14 %); the run-up does not reach the other two (their cells stay dry), as the
-    // gauge peaks are 13–20 % low (issue 11). Figures to report, not yet bounds.
-    if reached == 0 {
-        failures.push("the run-up reaches none of the three points".into());
-    }
+    // With Manning 0.025 (2026-12-18) only the first point was reached (0.0769 m against
+    // 0.0896 m). With 0.01, the map of a run stopped at t = 18.4 s (2026-12-24; a map only
+    // rises later): 0.0921 / 0.0606 m at the first two points, the third dry at the point and
+    // 0.0533 m within one cell (measured means 0.0896 / 0.0604 / 0.0558 m).
+    assert_eq!(reached, 3, "{}", failures.join("; "));
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }

@@ -157,7 +157,8 @@ fn okushiri_measured_gauges_are_off_still_water_before_the_wave_arrives() {
         .find(|r| (r[1] - STILL).abs() > 5e-4)
         .map(|r| r[0])
         .unwrap();
-    let arrival = t1 + 4.521 / (9.81f64 * STILL).sqrt();
+    // the gauges all stand at x = 4.521 m
+    let arrival = t1 + GAUGES[0].1[0] / (9.81f64 * STILL).sqrt();
     assert!(
         arrival > 7.4 && arrival < 7.55,
         "earliest arrival {arrival} s"

@@ -121,7 +121,6 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
         Raster::read(&out.join("output/flood_maps/max_surface.tif")).expect("max_surface.tif");
     let runup = numeric_rows(&data.join("OBS_RUNUP.txt"));
     assert_eq!(runup.len(), 3, "three run-up points in OBS_RUNUP.txt");
-    let mut reached = 0;
     for r in &runup {
         let (x, y) = (r[0], r[1]);
         let obs = &r[2..];
@@ -153,7 +152,7 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
             near.map_or("dry".into(), |v| format!("{v:.4}"))
         );
         match near {
-            Some(v) if v >= 0.8 * mean => reached += 1,
+            Some(v) if v >= 0.8 * mean => {}
             _ => failures.push(format!(
                 "run-up at ({x}, {y}): {} within one cell, below 80 % of the measured {mean:.4} m",
                 near.map_or("dry".into(), |v| format!("{v:.4} m"))
@@ -164,6 +163,5 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
     // 0.0896 m). With 0.01, the map of a run stopped at t = 18.4 s (2026-12-24; a map only
     // rises later): 0.0921 / 0.0606 m at the first two points, the third dry at the point and
     // 0.0533 m within one cell (measured means 0.0896 / 0.0604 / 0.0558 m).
-    assert_eq!(reached, 3, "{}", failures.join("; "));
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }

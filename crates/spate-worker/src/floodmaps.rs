@@ -19,9 +19,9 @@
 //! duration wet (the sum of the steps `Δt` that ended wet). Cells never wet are nodata
 //! (−9999) in every map, so a GIS draws them transparent.
 //!
-//! Each cell sums its particles in the fixed order of the neighbour grid, cells in parallel:
-//! the maps have the same bits whatever the thread count. [`FloodMaps`] is part of the
-//! checkpoint, so a resumed run continues the same accumulators and ends with the same bytes.
+//! Each particle adds itself to the cells its support covers, bands of rows in parallel, so
+//! every cell sums its particles in increasing index: the maps have the same bits whatever
+//! the thread count. [`FloodMaps`] is part of the checkpoint, so a resumed run continues the same accumulators and ends with the same bytes.
 //!
 //! ## Files (`output/flood_maps/`)
 //!
@@ -38,7 +38,6 @@ use spate_output::plot::{plot_grid_map, MapOptions};
 use spate_output::{Grid2, OutputError, DRY_VALUE};
 use spate_raster::{Format, Raster};
 use spate_sph::kernel::w;
-use spate_sph::neighbours::CellGrid;
 use spate_sph::{State, Vector};
 
 /// Nodata value of the flood maps.
@@ -203,44 +202,103 @@ impl FloodMaps {
     }
 }
 
-/// SPH samples of depth and speed at `points` (see the module docs).
+/// Raster rows per band of [`sample`]: bands are summed in parallel, each over the
+/// particles whose support reaches one of its rows (most particles reach one band).
+const BAND_ROWS: usize = 8;
+
+/// SPH samples of depth and speed at the cell centres `points` of the map grid of `maps`
+/// (`points[k]` is the centre of cell `k`, see [`FloodMaps::centres`]; see the module docs).
+///
+/// Each particle scatters into the cells its support `2·h_j` covers, so the work is the
+/// number of (cell, particle) pairs within reach and nothing more: no cell scans candidates
+/// that a few near-dry particles with a grown `h` drag in, and dry cells cost nothing. The
+/// bands of rows are summed in parallel, each over its particles in increasing index, so
+/// every cell's sums have one order whatever the thread count.
 pub fn sample<const D: usize>(
     state: &State<D>,
     rho_w: f64,
+    maps: &FloodMaps,
     points: &[Vector<D>],
 ) -> Vec<CellSample> {
     let f = &state.fluid;
-    if f.is_empty() {
-        return vec![
-            CellSample {
-                depth: 0.0,
-                speed: 0.0
-            };
-            points.len()
-        ];
+    let (ncols, nrows) = (maps.ncols, maps.nrows);
+    debug_assert_eq!(points.len(), ncols * nrows);
+    if points.is_empty() {
+        return Vec::new();
     }
-    let hmax = f.h.iter().cloned().fold(0.0, f64::max);
-    let grid = CellGrid::build(&f.x, 2.0 * hmax);
-    points
-        .par_iter()
-        .map(|p| {
-            let (mut sd, mut s0) = (0.0, 0.0);
-            let mut sv = Vector::<D>::zeros();
-            grid.for_each_candidate(p, 2.0 * hmax, |j| {
-                let r = (p - f.x[j]).norm();
-                let h = f.h[j];
-                if r < 2.0 * h && f.rho[j] > 0.0 {
-                    let wk = w::<D>(r, h);
-                    sd += f.mass[j] / rho_w * wk;
-                    let vw = f.mass[j] / f.rho[j] * wk;
-                    s0 += vw;
-                    sv += f.v[j] * vw;
-                }
-            });
-            CellSample {
-                depth: sd,
-                speed: if s0 > 0.0 { (sv / s0).norm() } else { 0.0 },
+    let y_max = maps.y_min + nrows as f64 * maps.dy;
+    // index range [lo, hi] of the cells whose centres can lie within [a, b] along an axis
+    // whose cell k is centred at `origin + (k + 0.5)·step` (a superset; the distance test
+    // below decides)
+    let span = |a: f64, b: f64, n: usize| -> Option<(usize, usize)> {
+        let (lo, hi) = (a.floor(), b.floor());
+        if !(lo.is_finite() && hi.is_finite()) || hi < 0.0 || lo > (n - 1) as f64 {
+            return None;
+        }
+        Some((lo.max(0.0) as usize, hi.min((n - 1) as f64) as usize))
+    };
+    let rows_of = |j: usize| -> Option<(usize, usize)> {
+        if D < 2 {
+            return Some((0, nrows - 1));
+        }
+        let (y, r) = (f.x[j][1], 2.0 * f.h[j]);
+        span((y_max - y - r) / maps.dy, (y_max - y + r) / maps.dy, nrows)
+    };
+    let nbands = nrows.div_ceil(BAND_ROWS);
+    let mut band_of: Vec<Vec<u32>> = vec![Vec::new(); nbands];
+    for j in 0..f.len() {
+        if !(f.rho[j] > 0.0 && f.h[j] > 0.0) {
+            continue;
+        }
+        if let Some((r0, r1)) = rows_of(j) {
+            for list in &mut band_of[r0 / BAND_ROWS..=r1 / BAND_ROWS] {
+                list.push(j as u32);
             }
+        }
+    }
+    let mut sums = vec![(0.0, 0.0, Vector::<D>::zeros()); points.len()];
+    sums.par_chunks_mut(BAND_ROWS * ncols)
+        .zip(band_of.par_iter())
+        .enumerate()
+        .for_each(|(band, (cells, list))| {
+            let row0 = band * BAND_ROWS;
+            let band_rows = cells.len() / ncols;
+            for &j in list {
+                let j = j as usize;
+                let (xj, h) = (f.x[j], f.h[j]);
+                let r = 2.0 * h;
+                let Some((c0, c1)) = span(
+                    (xj[0] - r - maps.x_min) / maps.dx,
+                    (xj[0] + r - maps.x_min) / maps.dx,
+                    ncols,
+                ) else {
+                    continue;
+                };
+                let Some((r0, r1)) = rows_of(j) else {
+                    continue;
+                };
+                let (r0, r1) = (r0.max(row0), r1.min(row0 + band_rows - 1));
+                let dj = f.mass[j] / rho_w;
+                let vj = f.mass[j] / f.rho[j];
+                for row in r0..=r1 {
+                    let k0 = row * ncols;
+                    for c in c0..=c1 {
+                        let r2 = (points[k0 + c] - xj).norm_squared();
+                        if r2 < r * r {
+                            let wk = w::<D>(r2.sqrt(), h);
+                            let cell = &mut cells[(row - row0) * ncols + c];
+                            cell.0 += dj * wk;
+                            cell.1 += vj * wk;
+                            cell.2 += f.v[j] * (vj * wk);
+                        }
+                    }
+                }
+            }
+        });
+    sums.into_iter()
+        .map(|(sd, s0, sv)| CellSample {
+            depth: sd,
+            speed: if s0 > 0.0 { (sv / s0).norm() } else { 0.0 },
         })
         .collect()
 }
@@ -309,7 +367,7 @@ impl<const D: usize> FloodMapper<D> {
 
     /// Takes in the state after a step of `dt`.
     pub fn after_step(&mut self, state: &State<D>, dt: f64) {
-        let s = sample(state, self.rho_w, &self.points);
+        let s = sample(state, self.rho_w, &self.maps, &self.points);
         self.maps.accumulate(state.time, dt, &s, &self.bed);
     }
 
@@ -376,6 +434,102 @@ fn to_grid2(r: &Raster) -> Grid2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A state of `n` particles on a jittered lattice, `h` growing from 0.05 to ~1.5 towards
+    /// one side (near-dry particles), some particles outside the map.
+    fn cloud<const D: usize>(n: usize) -> State<D> {
+        let mut fluid = spate_sph::Fluid::<D>::default();
+        for k in 0..n {
+            let a = (k % 40) as f64 * 0.07 - 0.3 + 0.013 * ((k * 7) % 5) as f64;
+            let b = (k / 40) as f64 * 0.07 - 0.2;
+            let x = Vector::<D>::from_iterator([a, b].into_iter().take(D));
+            let v = Vector::<D>::from_iterator([0.3 * b, -0.2 * a].into_iter().take(D));
+            let rho = 1000.0 * (0.2 + 0.1 * ((k * 3) % 7) as f64);
+            fluid.push_particle(k as u64, x, v, v, 4.0 + (k % 3) as f64, rho, 0.05);
+            fluid.h[k] = 0.05 * (1.0 + 29.0 * (a.max(0.0) / 2.5).powi(6));
+        }
+        State {
+            fluid,
+            bottom: None,
+            walls: None,
+            flat_elevation: 0.0,
+            time: 0.0,
+            step: 0,
+            dt_prev: 0.0,
+            next_output: 0,
+            ledger: Default::default(),
+            initial_mass: 0.0,
+            open: None,
+            refinement: None,
+        }
+    }
+
+    /// The gather the samples are defined by (module docs), particle by particle.
+    fn brute_force<const D: usize>(state: &State<D>, p: &Vector<D>) -> CellSample {
+        let f = &state.fluid;
+        let (mut sd, mut s0) = (0.0, 0.0);
+        let mut sv = Vector::<D>::zeros();
+        for j in 0..f.len() {
+            let r = (p - f.x[j]).norm();
+            if r < 2.0 * f.h[j] {
+                let wk = w::<D>(r, f.h[j]);
+                sd += f.mass[j] / 1000.0 * wk;
+                s0 += f.mass[j] / f.rho[j] * wk;
+                sv += f.v[j] * (f.mass[j] / f.rho[j] * wk);
+            }
+        }
+        CellSample {
+            depth: sd,
+            speed: if s0 > 0.0 { (sv / s0).norm() } else { 0.0 },
+        }
+    }
+
+    fn check_against_brute_force<const D: usize>(nrows: usize) {
+        let state = cloud::<D>(1200);
+        // 130 columns of 0.023 m from x = -0.75 m (cells smaller than the smallest support):
+        // cells inside, at the edge and outside the cloud
+        let grid = Raster::filled(-0.75, -0.1, 0.023, 0.019, 130, nrows, Some(NODATA), NODATA);
+        let maps = FloodMaps::new(&grid, 0.01);
+        let points: Vec<Vector<D>> = maps
+            .centres()
+            .into_iter()
+            .map(|(x, y)| Vector::<D>::from_iterator([x, y].into_iter().take(D)))
+            .collect();
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool")
+                .install(|| sample(&state, 1000.0, &maps, &points))
+        };
+        let got = on(1);
+        assert_eq!(got, on(2), "the same bits on one and two threads");
+        let mut wet = 0;
+        for (k, (g, p)) in got.iter().zip(&points).enumerate() {
+            let want = brute_force(&state, p);
+            wet += usize::from(want.depth > 0.0);
+            assert!(
+                (g.depth - want.depth).abs() <= 1e-12 * want.depth.max(1e-3)
+                    && (g.speed - want.speed).abs() <= 1e-12 * want.speed.max(1e-3),
+                "cell {k} at {p:?}: {g:?} against {want:?}"
+            );
+        }
+        assert!(
+            wet > got.len() / 3 && wet < got.len(),
+            "{wet} of {} cells wet",
+            got.len()
+        );
+    }
+
+    #[test]
+    fn samples_are_the_sph_sums_at_the_cell_centres_in_2d() {
+        check_against_brute_force::<2>(37);
+    }
+
+    #[test]
+    fn samples_are_the_sph_sums_at_the_cell_centres_in_1d() {
+        check_against_brute_force::<1>(2);
+    }
 
     #[test]
     fn maxima_arrival_and_duration_follow_the_samples() {

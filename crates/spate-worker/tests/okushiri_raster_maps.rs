@@ -1,10 +1,10 @@
 //! The Okushiri benchmark run from its terrain raster through the worker (gauges and flood
 //! maps as a user gets them): the gauge series against the measured ones (the bounds of
 //! tests/okushiri_2d.rs), and the run-up read from the maximum-surface map at the three
-//! points of `OBS_RUNUP.txt`, printed beside the six measured runs and bounded from below
-//! (each point reached within one cell, at 80 % of the measured mean or more; no upper
-//! bound yet). A full 22.5 s run (10–25 min alone, 70 min for 18.4 s beside two other runs),
-//! so it is run by hand:
+//! points of `OBS_RUNUP.txt`, printed beside the six measured runs and bounded on both sides:
+//! each point reached within one cell at 80 % of the measured mean or more, and the map at
+//! the point, where wet, at most 125 % of it. A full 22.5 s run (14.5 min on two threads
+//! beside other work, 2026-12-24), so it is run by hand:
 //!
 //! ```sh
 //! cargo test --release -p spate-worker --test integration okushiri_raster_maps:: -- --ignored --nocapture
@@ -63,7 +63,7 @@ fn peak(series: &[(f64, f64)], until: f64) -> (f64, f64) {
 }
 
 #[test]
-#[ignore = "by hand: the full 22.5 s Okushiri run from the raster through the worker (10-25 min)"]
+#[ignore = "by hand: the full 22.5 s Okushiri run from the raster through the worker (about 15 min on two threads)"]
 fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("okushiri-raster-run");
     let _ = std::fs::remove_dir_all(&out);
@@ -105,7 +105,8 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
             t_sim - t_meas
         );
         // the bounds of tests/okushiri_2d.rs since 2026-12-24 (Manning 0.01; this run from the
-        // raster has the same bottom particles, but was not re-run with them yet)
+        // raster has the same bottom particles: RMS 0.425 / 0.370 / 0.389 cm, peaks
+        // −7 / +1 / −6 % at +0.15 / 0.00 / −0.05 s, 2026-12-24)
         if rms >= 0.0045 || rel.abs() >= 0.1 || (t_sim - t_meas).abs() >= 0.3 {
             failures.push(format!(
                 "{name}: RMS {:.3} cm, peak {:+.0} %, {:+.2} s",
@@ -158,10 +159,16 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
                 near.map_or("dry".into(), |v| format!("{v:.4} m"))
             )),
         }
+        if let Some(v) = at.filter(|&v| v > 1.25 * mean) {
+            failures.push(format!(
+                "run-up at ({x}, {y}): {v:.4} m at the point, above 125 % of the measured {mean:.4} m"
+            ));
+        }
     }
     // With Manning 0.025 (2026-12-18) only the first point was reached (0.0769 m against
-    // 0.0896 m). With 0.01, the map of a run stopped at t = 18.4 s (2026-12-24; a map only
-    // rises later): 0.0921 / 0.0606 m at the first two points, the third dry at the point and
-    // 0.0533 m within one cell (measured means 0.0896 / 0.0604 / 0.0558 m).
+    // 0.0896 m). With 0.01, the whole run (2026-12-24, 867 s on two threads): 0.0921 / 0.0606 m
+    // at the first two points (+3 / +0 %), the third dry at the point and 0.0533 m within one
+    // cell (−4 %) (measured means 0.0896 / 0.0604 / 0.0558 m); the map at t = 18.4 s already
+    // held these values.
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }

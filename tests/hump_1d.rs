@@ -224,3 +224,62 @@ fn transcritical_hump_reaches_the_bernoulli_solution() {
     // critical depth 0.14892 m at the crest; measured rel L1 0.08 %, crest −0.25 %
     run_to_steady_state("hump-1d-transcritical", 0.005, 0.01);
 }
+
+/// Known failure (found 2026-12-24): the transcritical transient (the linear initial surface
+/// draining to the Bernoulli profile) squeezes particles next to the inflow far deeper than
+/// any water of the run. Nothing in the exact transient is deeper than the inflow's 0.41374 m
+/// (the flow only draws down from the initial surface), so the bound is 1.5× that. Measured,
+/// every step: with the shipped frames (every 1 s) a particle 0.028 m from the inflow passes
+/// the bound at t = 3.05 s and one reaches 66 m at t = 3.43 s, and still the run ends at the
+/// steady state the test above checks (11,095 steps to 30 s); with frames every 0.1 s (the
+/// steps end on other times) the bound goes at 3.06 s and the channel empties at t = 15.6 s
+/// after 440,791 steps ("no fluid particle is left"). A case that passes its validation only
+/// on some output intervals is fragile, not stable.
+#[test]
+#[ignore = "by hand, known failure: the transcritical hump's inflow transient (about 3 min)"]
+fn by_hand_transcritical_hump_transient_stays_within_the_inflow_depth() {
+    let bound = 1.5 * 0.41374;
+    let mut failures = Vec::new();
+    for interval in [1.0, 0.1] {
+        let mut sc = scene("hump-1d-transcritical");
+        sc.time.output_interval = interval;
+        sc.time.end = 30.0;
+        let mut run = build1(&sc);
+        let (mut deepest, mut at_x, mut at_t) = (0.0_f64, f64::NAN, f64::NAN);
+        let mut first_over = None;
+        let mut steps = 0u64;
+        let ended = loop {
+            match run.solver.step(&mut run.state) {
+                Err(e) => break format!("numerical failure at t = {} s: {e}", run.state.time),
+                Ok(rep) => {
+                    steps += 1;
+                    let f = &run.state.fluid;
+                    for i in 0..f.len() {
+                        let d = depth(&run, i);
+                        if d > deepest {
+                            (deepest, at_x, at_t) = (d, f.x[i][0], run.state.time);
+                        }
+                        if d > bound && first_over.is_none() {
+                            first_over = Some((run.state.time, f.x[i][0], d));
+                        }
+                    }
+                    if rep.finished {
+                        break format!("reached t = {} s", run.state.time);
+                    }
+                }
+            }
+        };
+        eprintln!(
+            "transcritical hump, frames every {interval} s: {ended} after {steps} steps; deepest particle {deepest:.3} m at x = {at_x:.3} m, t = {at_t:.2} s; first over {bound:.3} m: {first_over:?}"
+        );
+        if let Some((t, x, d)) = first_over {
+            failures.push(format!(
+                "frames every {interval} s: {d:.3} m at x = {x:.3} m, t = {t:.2} s"
+            ));
+        }
+        if !ended.starts_with("reached") {
+            failures.push(format!("frames every {interval} s: {ended}"));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("; "));
+}

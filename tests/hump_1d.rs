@@ -248,9 +248,15 @@ fn by_hand_transcritical_hump_transient_stays_within_the_inflow_depth() {
         let (mut deepest, mut at_x, mut at_t) = (0.0_f64, f64::NAN, f64::NAN);
         let mut first_over = None;
         let mut steps = 0u64;
-        let ended = loop {
+        // Ok(end time reached) or Err(the numerical failure)
+        let ended: Result<f64, String> = loop {
             match run.solver.step(&mut run.state) {
-                Err(e) => break format!("numerical failure at t = {} s: {e}", run.state.time),
+                Err(e) => {
+                    break Err(format!(
+                        "numerical failure at t = {} s: {e}",
+                        run.state.time
+                    ))
+                }
                 Ok(rep) => {
                     steps += 1;
                     let f = &run.state.fluid;
@@ -264,21 +270,21 @@ fn by_hand_transcritical_hump_transient_stays_within_the_inflow_depth() {
                         }
                     }
                     if rep.finished {
-                        break format!("reached t = {} s", run.state.time);
+                        break Ok(run.state.time);
                     }
                 }
             }
         };
         eprintln!(
-            "transcritical hump, frames every {interval} s: {ended} after {steps} steps; deepest particle {deepest:.3} m at x = {at_x:.3} m, t = {at_t:.2} s; first over {bound:.3} m: {first_over:?}"
+            "transcritical hump, frames every {interval} s: {ended:?} after {steps} steps; deepest particle {deepest:.3} m at x = {at_x:.3} m, t = {at_t:.2} s; first over {bound:.3} m: {first_over:?}"
         );
         if let Some((t, x, d)) = first_over {
             failures.push(format!(
                 "frames every {interval} s: {d:.3} m at x = {x:.3} m, t = {t:.2} s"
             ));
         }
-        if !ended.starts_with("reached") {
-            failures.push(format!("frames every {interval} s: {ended}"));
+        if let Err(e) = ended {
+            failures.push(format!("frames every {interval} s: {e}"));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("; "));

@@ -21,7 +21,8 @@
 //!
 //! Each particle adds itself to the cells its support covers, bands of rows in parallel, so
 //! every cell sums its particles in increasing index: the maps have the same bits whatever
-//! the thread count. [`FloodMaps`] is part of the checkpoint, so a resumed run continues the same accumulators and ends with the same bytes.
+//! the thread count. [`FloodMaps`] is part of the checkpoint, so a resumed run continues the
+//! same accumulators and ends with the same bytes.
 //!
 //! ## Files (`output/flood_maps/`)
 //!

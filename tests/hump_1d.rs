@@ -208,36 +208,36 @@ fn run_to_steady_state(name: &str, max_rel_l1: f64, max_crest_error: f64) {
 
 #[test]
 fn supercritical_hump_reaches_the_bernoulli_solution() {
-    // case 3c: E = 0.9155 m, crest depth 0.1167 m; measured rel L1 0.14 %, crest −0.28 %
+    // case 3c: E = 0.9155 m, crest depth 0.1167 m; measured rel L1 0.13 %, crest −0.24 %
     run_to_steady_state("hump-1d-supercritical", 0.005, 0.01);
 }
 
 #[test]
 fn subcritical_hump_reaches_the_bernoulli_solution() {
-    // E = 0.50661 m, crest depth 0.28648 m; measured rel L1 0.18 %, crest +0.86 % (a seiche
-    // grew here while a subcritical inflow spawned with its invariant depth)
+    // E = 0.50661 m, crest depth 0.28648 m; measured rel L1 0.21 %, crest −0.15 %, largest
+    // change over the last 5 s 1.1 mm (a seiche grew here, crest 0.298/0.242/0.268 m at
+    // 90/95/100 s, while the inflow imposed u_bc and spawned with its invariant depth)
     run_to_steady_state("hump-1d-subcritical", 0.005, 0.02);
 }
 
 #[test]
 fn transcritical_hump_reaches_the_bernoulli_solution() {
-    // critical depth 0.14892 m at the crest; measured rel L1 0.08 %, crest −0.25 %
+    // critical depth 0.14892 m at the crest; measured rel L1 0.14 %, crest −0.09 %
     run_to_steady_state("hump-1d-transcritical", 0.005, 0.01);
 }
 
-/// Known failure (found 2026-12-24): the transcritical transient (the linear initial surface
-/// draining to the Bernoulli profile) squeezes particles next to the inflow far deeper than
-/// any water of the run. Nothing in the exact transient is deeper than the inflow's 0.41374 m
-/// (the flow only draws down from the initial surface), so the bound is 1.5× that. Measured,
-/// every step: with the shipped frames (every 1 s) a particle 0.028 m from the inflow passes
-/// the bound at t = 3.05 s and one reaches 66 m at t = 3.43 s, and still the run ends at the
-/// steady state the test above checks (11,095 steps to 30 s); with frames every 0.1 s (the
-/// steps end on other times) the bound goes at 3.06 s and the channel empties at t = 15.6 s
-/// after 440,791 steps ("no fluid particle is left"). A case that passes its validation only
-/// on some output intervals is fragile, not stable.
+/// The transcritical transient (the linear initial surface draining to the Bernoulli
+/// profile) stays within the water of the run: nothing in the exact transient is deeper than
+/// the inflow's 0.41374 m (the flow only draws down from the initial surface), so the bound is
+/// 1.5× that, checked at every step for two output intervals (the steps end on other times).
+/// Found 2026-12-24 while a subcritical inflow spawned particles with the mass of the imposed
+/// depth: with frames every 1 s a particle 0.028 m from the inflow passed the bound at
+/// t = 3.05 s and one reached 66 m at 3.43 s (11,095 steps to 30 s); with frames every 0.1 s
+/// the channel emptied at t = 15.6 s after 440,791 steps. Since the inflow imposes the
+/// discharge (`spate_sph::open::subcritical_inflow_depth`): 4,791 and 4,943 steps, deepest
+/// particle 0.414 m.
 #[test]
-#[ignore = "by hand, known failure: the transcritical hump's inflow transient (about 3 min)"]
-fn by_hand_transcritical_hump_transient_stays_within_the_inflow_depth() {
+fn transcritical_hump_transient_stays_within_the_inflow_depth() {
     let bound = 1.5 * 0.41374;
     let mut failures = Vec::new();
     for interval in [1.0, 0.1] {

@@ -12,6 +12,7 @@ mod dam_break_2d;
 mod determinism;
 mod hump_1d;
 mod import_swe_sphysics;
+mod inflow_hydrograph;
 mod lake_at_rest;
 mod lake_at_rest_beds;
 mod okushiri_2d;

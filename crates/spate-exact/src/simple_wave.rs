@@ -133,6 +133,32 @@ impl SimpleWave {
         Some(self.boundary_depth(0.5 * (lo + hi)))
     }
 
+    /// The boundary depth that carries the discharge `q ≥ 0` (m²/s, into the water) in a
+    /// simple wave into still water `d0` deep: the root `d ≥ d0` of `2d(√(g d) − √(g d0)) = q`
+    /// (a wave driven by an inflow hydrograph is the wave of these depths). The left side
+    /// grows and is convex for `d ≥ d0`, so Newton's method from a point right of the root
+    /// falls monotonically to it.
+    pub fn boundary_depth_for_discharge(g: f64, d0: f64, q: f64) -> f64 {
+        let c0 = (g * d0).sqrt();
+        let f = |d: f64| 2.0 * d * ((g * d).sqrt() - c0) - q;
+        if q <= 0.0 {
+            return d0;
+        }
+        let mut d = d0 + q / c0;
+        while f(d) < 0.0 {
+            d = d0 + 2.0 * (d - d0);
+        }
+        for _ in 0..100 {
+            let slope = 3.0 * (g * d).sqrt() - 2.0 * c0;
+            let step = f(d) / slope;
+            d -= step;
+            if step <= 1e-15 * d {
+                break;
+            }
+        }
+        d
+    }
+
     /// Velocity `u = 2(c − c0)` where [`Self::depth`] is defined.
     pub fn velocity(&self, x: f64, t: f64) -> Option<f64> {
         self.depth(x, t)
@@ -143,6 +169,24 @@ impl SimpleWave {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_discharge_depth_carries_its_discharge() {
+        let (g, d0) = (9.81f64, 0.2);
+        assert_eq!(SimpleWave::boundary_depth_for_discharge(g, d0, 0.0), d0);
+        for q in [1e-6, 0.01, 0.05, 0.5, 5.0] {
+            let d = SimpleWave::boundary_depth_for_discharge(g, d0, q);
+            let u = 2.0 * ((g * d).sqrt() - (g * d0).sqrt());
+            assert!(
+                (d * u - q).abs() < 1e-12 * (1.0 + q),
+                "q = {q}: d = {d}, d·u = {}",
+                d * u
+            );
+        }
+        // small q: linear theory, d − d0 = q/c0
+        let d = SimpleWave::boundary_depth_for_discharge(g, d0, 1e-6);
+        assert!(((d - d0) * (g * d0).sqrt() / 1e-6 - 1.0).abs() < 1e-4);
+    }
 
     #[test]
     fn a_constant_series_leaves_the_water_still() {

@@ -18,12 +18,12 @@
 //!   flow through the boundary (the reference's table tests `u_n > c` at outflows, which only
 //!   holds with an outward normal; with an inward one a supercritical outflow `u_n < −c` would
 //!   be treated as subcritical and forced to the imposed depth);
-//! * the subcritical inflow depth comes from the outgoing invariant `u_n − 2c` with the sign
-//!   that invariant gives: `√d_B = √d_I + (u_bc − u_I,n)/(2√g)`;
 //! * buffer masses use the same lattice correction as the fluid, so the water next to the
 //!   boundary reads its nominal depth;
-//! * a subcritical inflow spawns its particles with the imposed depth (so it delivers the
-//!   imposed discharge), not with the buffer's invariant depth (see [`OpenBoundaries::exchange`]).
+//! * a subcritical inflow imposes the discharge `q = d_bc·u_bc`, not the velocity `u_bc`: its
+//!   depth `d` comes from the outgoing invariant `u_n − 2c` together with `u_n = q/d` (see
+//!   [`subcritical_inflow_depth`]), so the particles it hands over carry `q` and weigh what
+//!   the water beside them weighs;
 //! * the water's state that the invariants start from is interpolated at the boundary point
 //!   beside each buffer particle, not at the particle, so a column of buffer particles moves
 //!   as one (see [`OpenBoundaries::update`]).
@@ -261,17 +261,13 @@ impl<const D: usize> OpenBoundaries<D> {
     /// particles are deleted. `rho_start` (the fluid's starting densities for the depth solve)
     /// is kept in step with the fluid arrays. Runs serially in index order (deterministic).
     ///
-    /// At a subcritical inflow the spawned particle carries the imposed depth `d_bc(t)`, so
-    /// the boundary delivers the discharge `d_bc·u_bc`; the reference spawns with the buffer's
-    /// invariant depth, which reaches the water only about `2Δo/u` later, and that delayed
-    /// feedback made a seiche grow between a subcritical inflow and outflow (1-D hump).
-    #[allow(clippy::too_many_arguments)]
+    /// The spawned particle takes the density (and the mass for it) of the buffer particle it
+    /// replaces, as in the reference; a subcritical inflow delivers its discharge through the
+    /// velocity `q/d` that [`Self::update`] gives its buffer.
     pub fn exchange(
         &mut self,
         fluid: &mut Fluid<D>,
         rho_start: &mut Vec<f64>,
-        t: f64,
-        g: f64,
         rho_w: f64,
         domain: (&[f64], &[f64]),
     ) -> Exchange {
@@ -305,13 +301,7 @@ impl<const D: usize> OpenBoundaries<D> {
                 // the new buffer particle takes the depth of the one it replaces (the depth
                 // at spawn time); its velocity is set by the next update
                 let xs = x - bd.normal * (2.0 * bd.spacing);
-                let (d_bc, u_bc) = bd.values_at(t);
-                let rho_spawn = if bd.flow == Flow::Inflow && u_bc <= (g * d_bc).sqrt() {
-                    rho_w * d_bc
-                } else {
-                    rho
-                };
-                spawned.push((bi, xs, self.buffer.v[k], rho_spawn));
+                spawned.push((bi, xs, self.buffer.v[k], rho));
             }
         }
         self.buffer.retain(&keep_buf);
@@ -391,9 +381,18 @@ impl<const D: usize> OpenBoundaries<D> {
     /// | boundary | regime | imposed | from the water |
     /// |---|---|---|---|
     /// | inflow | `u_bc > √(g d_bc)` | `u_n = u_bc`, `u_t = 0`, `d = d_bc` | – |
-    /// | inflow | subcritical | `u_n = u_bc`, `u_t = 0` | `√d = √d_I + (u_bc − u_I,n)/(2√g)` |
+    /// | inflow | subcritical | `d·u_n = d_bc·u_bc`, `u_t = 0` | `u_n − 2√(g d) = u_I,n − 2√(g d_I)` |
     /// | outflow | `−u_I,n > √(g d_I)` | – | `d = d_I`, `v = v_I` |
     /// | outflow | subcritical | `d = d_bc` | `u_n = u_I,n − 2√g(√d_I − √d_bc)`, `u_t = u_I,t` |
+    ///
+    /// Deviation from the reference at a subcritical inflow, which imposes `u_n = u_bc` and
+    /// takes `√d = √d_I + (u_bc − u_I,n)/(2√g)`: that delivers `d·u_bc`, not the discharge the
+    /// imposed pair stands for, whenever the water beside the boundary is not at `d_bc`.
+    /// Landed first (2026-12-15) as particles spawned with the mass of `d_bc` at the invariant's
+    /// density: heavier than the water, they were squeezed to 66 m depth next to the inflow of
+    /// the transcritical hump, whose initial surface drains faster than it is fed. Imposing
+    /// `q` keeps the steady states and the subcritical hump's seiche as small as that rule
+    /// did (`tests/hump_1d.rs`).
     ///
     /// Both velocity levels get the same treatment. Each buffer particle is independent,
     /// and the fluid particles are visited in a fixed order, so the result is deterministic.
@@ -459,13 +458,17 @@ impl<const D: usize> OpenBoundaries<D> {
             let d_i = d_i.max(0.0);
             let (d, v, vh) = match bd.flow {
                 Flow::Inflow => {
-                    let d = if u_bc > (g * d_bc).sqrt() {
-                        d_bc
+                    // a pair within rounding of critical (a hydrograph's critical-depth rule)
+                    // is subcritical: the water decides between drowned and free inflow
+                    if u_bc * u_bc > g * d_bc * (1.0 + 1e-9) {
+                        (d_bc, n * u_bc, n * u_bc)
                     } else {
-                        let s = d_i.sqrt() + (u_bc - v_i.dot(&n)) / (2.0 * sg);
-                        s.max(0.0).powi(2)
-                    };
-                    (d, n * u_bc, n * u_bc)
+                        let q = d_bc * u_bc;
+                        let outgoing = v_i.dot(&n) - 2.0 * (g * d_i).sqrt();
+                        let d = subcritical_inflow_depth(q, outgoing, g);
+                        let u = n * (q / d);
+                        (d, u, u)
+                    }
                 }
                 Flow::Outflow => {
                     let un = v_i.dot(&n);
@@ -485,8 +488,36 @@ impl<const D: usize> OpenBoundaries<D> {
             b.v_half[k] = vh;
             // a buffer particle keeps a small positive depth so that c and V = m/ρ stay finite
             b.rho[k] = rho_w * d.max(1e-9);
+            if bd.flow == Flow::Inflow {
+                // an inflow's particles weigh the depth they carry (their volume is the
+                // lattice's), so they read that depth in the water's sums and hand it over
+                b.mass[k] = bd.mass_per_depth * d.max(1e-9);
+            }
         }
     }
+}
+
+/// Depth of a subcritical inflow that carries the discharge `q` (m²/s, along the inward
+/// normal) into water whose outgoing invariant is `u_n − 2√(g d) = outgoing`: the root of
+/// `q/d − 2√(g d) = outgoing`, never below the critical depth `(q²/g)^⅓` (a subcritical
+/// inflow cannot be shallower). In `s = √d` the left side is convex and falls from +∞ to −∞,
+/// so Newton's method started at the critical `s` climbs monotonically to the root.
+pub fn subcritical_inflow_depth(q: f64, outgoing: f64, g: f64) -> f64 {
+    let sg = g.sqrt();
+    let d_crit = (q * q / g).cbrt();
+    let f = |s: f64| q / (s * s) - 2.0 * sg * s - outgoing;
+    let mut s = d_crit.sqrt();
+    if q.is_nan() || q <= 0.0 || f(s) <= 0.0 {
+        return d_crit;
+    }
+    for _ in 0..100 {
+        let step = f(s) / (2.0 * q / (s * s * s) + 2.0 * sg);
+        s += step;
+        if step <= 1e-15 * s {
+            break;
+        }
+    }
+    s * s
 }
 
 /// Deserialize the last field of [`crate::State`] so that checkpoints written before open
@@ -574,7 +605,7 @@ mod tests {
             0.12,
         );
         let mut rho = fluid.rho.clone();
-        let ex = ob.exchange(&mut fluid, &mut rho, 0.0, 9.81, 1000.0, (&[-1.0], &[1.0]));
+        let ex = ob.exchange(&mut fluid, &mut rho, 1000.0, (&[-1.0], &[1.0]));
         assert_eq!(
             ex,
             Exchange {
@@ -624,9 +655,12 @@ mod tests {
             1000.0,
         );
         ob.update(&fluid, 0.5, g, 1000.0);
-        let expect = (1.0 + 2.0 / (2.0 * g.sqrt())).powi(2);
-        assert!((ob.buffer.rho[0] / 1000.0 - expect).abs() < 1e-9);
-        assert_eq!(ob.buffer.v[0][0], 2.0);
+        // it carries the imposed discharge q = 1 m × 2 m/s on the outgoing invariant of the
+        // water at rest (u − 2c = −2√g): q/d − 2√(g d) = −2√g
+        let d = ob.buffer.rho[0] / 1000.0;
+        assert!((2.0 / d - 2.0 * (g * d).sqrt() + 2.0 * g.sqrt()).abs() < 1e-12);
+        assert!((ob.buffer.v[0][0] * d - 2.0).abs() < 1e-12);
+        assert!(d > 1.0 && d < (1.0f64 + 2.0 / (2.0 * g.sqrt())).powi(2));
         // subcritical outflow imposing 1.21 m on water at rest: u_n = −2√g(1 − 1.1) > 0
         let mut ob = OpenBoundaries {
             boundaries: vec![boundary_1d(Flow::Outflow, 1.0)],
@@ -669,5 +703,31 @@ mod tests {
         ob.update(&fluid, 0.5, g, 1000.0);
         assert!((ob.buffer.rho[0] - 500.0).abs() < 1e-9);
         assert!((ob.buffer.v[0][0] + 5.0).abs() < 1e-12);
+    }
+    #[test]
+    fn subcritical_inflow_depth_solves_the_discharge_and_the_invariant() {
+        let g = 9.81f64;
+        // steady water of the imposed state: its own depth comes back
+        let (d0, u0) = (0.41374, 0.43506);
+        let d = subcritical_inflow_depth(d0 * u0, u0 - 2.0 * (g * d0).sqrt(), g);
+        assert!((d - d0).abs() < 1e-12, "{d}");
+        // water draining away faster than it is fed (the transcritical hump's start): a
+        // shallower inflow, still subcritical, still carrying the discharge
+        for (d_i, u_i) in [(0.3, 0.9), (0.2, 1.2), (0.45, -0.3)] {
+            let out = u_i - 2.0 * (g * d_i).sqrt();
+            let d = subcritical_inflow_depth(0.18, out, g);
+            let u = 0.18 / d;
+            assert!(
+                (u - 2.0 * (g * d).sqrt() - out).abs() < 1e-12,
+                "{d_i} {u_i}: {d}"
+            );
+            assert!(
+                u <= (g * d).sqrt() * (1.0 + 1e-12),
+                "{d_i} {u_i}: supercritical {d}"
+            );
+        }
+        // an invariant no subcritical state of that discharge can meet: the critical depth
+        let d_crit = (0.18f64 * 0.18 / g).cbrt();
+        assert_eq!(subcritical_inflow_depth(0.18, 5.0, g), d_crit);
     }
 }

@@ -895,12 +895,9 @@ fn step_impl<const D: usize>(
         obs.enter(Stage::OpenBoundaries);
         if let Some(ob) = st.open.as_mut() {
             ob.drift(dt);
-            let t_new = if hits_target { target } else { st.time + dt };
             exchange = ob.exchange(
                 &mut st.fluid,
                 &mut rho_pred,
-                t_new,
-                p.g,
                 p.rho_w,
                 (&p.domain_min, &p.domain_max),
             );

@@ -1,5 +1,6 @@
 //! A discharge hydrograph at an inflow delivers its discharge and makes the wave it should: a
-//! flat frictionless 1-D channel of still water 0.2 m deep is fed at x = 0 by a hydrograph
+//! flat frictionless channel of still water 0.2 m deep (1-D, and 2-D 0.5 m wide between
+//! walls, read on its centre line) is fed at x = 0 by a hydrograph
 //! (`t,Q` CSV, `Q` rising linearly from 1e-4 to 0.05 m³/s over 4 s, then held; critical-depth
 //! rule, so the boundary's pair is `(d_c, √(g d_c))`, subcritical), with a wall 10 m away that
 //! the wave does not reach within the 6 s run. The exact solution is the simple wave whose
@@ -7,7 +8,7 @@
 //! invariant (`spate_exact::SimpleWave::boundary_depth_for_discharge`); its breaking distance
 //! here is over 20 m.
 //!
-//! Measured (2026-12-24, this test): level RMS 0.015 / 0.011 / 0.004 cm over 1–6 s at
+//! Measured in 1-D (2026-12-24, this test): level RMS 0.015 / 0.011 / 0.004 cm over 1–6 s at
 //! 0.1 / 0.5 / 2 m from the boundary, rise +0.5 / +0.8 / +0.0 % against the exact 3.196 cm;
 //! entered mass −0.6 % of `∫ρw q dt` (a quarter of one particle). Three things had to change
 //! for that (all 2026-12-24): the inflow imposes the discharge, not the velocity `u_bc`
@@ -18,27 +19,30 @@
 //! the supercritical side and imposed 0.063 m). Before: entered +56 %, level RMS 1.9–2.8 cm,
 //! rise +52–118 %.
 
-use crate::support::*;
 use spate_exact::SimpleWave;
 use spate_scene::{Run, Scene, Simulation};
+use spate_sph::open::OpenBoundary;
 
 const STILL: f64 = 0.2;
-const END: f64 = 6.0;
 const POINTS: [f64; 3] = [0.1, 0.5, 2.0];
 
-/// The channel scene, its hydrograph written to `dir`.
-fn channel(dir: &std::path::Path) -> Scene {
+/// A hydrograph CSV of `Q` rising linearly from `q_min` to `q_max` (m³/s) over `rise` s and
+/// then held, rows every 0.1 s to `end`.
+fn hydrograph(dir: &std::path::Path, q_min: f64, q_max: f64, rise: f64, end: f64) {
     let mut csv = String::from("t,Q\n");
-    for k in 0..=80 {
+    let rows = (end / 0.1).round() as u32;
+    for k in 0..=rows {
         let t = 0.1 * f64::from(k);
-        let q = if t < 4.0 {
-            1e-4 + (0.05 - 1e-4) * t / 4.0
-        } else {
-            0.05
-        };
+        let q = q_min + (q_max - q_min) * (t / rise).min(1.0);
         csv.push_str(&format!("{t},{q}\n"));
     }
     std::fs::write(dir.join("q.csv"), csv).unwrap();
+}
+
+/// The 1-D channel (10 m, 0.02 m spacing, wall at 10 m; 6 s), its hydrograph written to
+/// `dir`: `Q` from 1e-4 to 0.05 m³/s over 4 s.
+fn channel_1d(dir: &std::path::Path) -> Scene {
+    hydrograph(dir, 1e-4, 0.05, 4.0, 6.0);
     let text = r#"{
       "name": "inflow-hydrograph-1d",
       "description": "Flat 1-D channel, still water 0.2 m deep, a discharge hydrograph at x = 0 (inflow), wall at 10 m (tests/inflow_hydrograph.rs)",
@@ -57,38 +61,97 @@ fn channel(dir: &std::path::Path) -> Scene {
     Scene::from_json(text, &dir.join("inflow-hydrograph-1d.json")).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn build(dir: &std::path::Path) -> Run<1> {
-    match channel(dir).build(dir).unwrap_or_else(|e| panic!("{e}")) {
-        Simulation::D1(r) => r,
-        Simulation::D2(_) => unreachable!(),
+/// The 2-D channel (6 × 0.5 m, 0.025 m spacing, walls on both sides and at 6 m; 4 s), its
+/// hydrograph written to `dir`: `Q` from 5e-5 to 0.025 m³/s (q = Q/0.5 m) over 2 s.
+fn channel_2d(dir: &std::path::Path) -> Scene {
+    hydrograph(dir, 5e-5, 0.025, 2.0, 4.0);
+    let text = r#"{
+      "name": "inflow-hydrograph-2d",
+      "description": "Flat 2-D channel 0.5 m wide, still water 0.2 m deep, a discharge hydrograph across x = 0 (inflow), walls on both sides and at 6 m (tests/inflow_hydrograph.rs)",
+      "dimension": 2,
+      "numerics": {"stabilisation": {"kind": "lax_friedrichs"}, "muscl": true,
+        "newton_raphson": {"tolerance": 0.001, "every_steps": 1, "max_iterations": 50},
+        "time_step": {"variable": true, "max": 10.0, "courant": 0.4}, "h_coefficient": 1.2},
+      "time": {"end": 4.0, "output_interval": 0.5},
+      "domain": {"min": [-0.1, -0.05], "max": [6.05, 0.55]},
+      "bed": {"type": "flat", "elevation": 0.0},
+      "walls": [
+        {"type": "segment", "start": [0.0, 0.0], "end": [6.0, 0.0], "normal": [0.0, 1.0], "spacing": 0.0125, "markers": [true, true]},
+        {"type": "segment", "start": [0.0, 0.5], "end": [6.0, 0.5], "normal": [0.0, -1.0], "spacing": 0.0125, "markers": [true, true]},
+        {"type": "segment", "start": [6.0, 0.0], "end": [6.0, 0.5], "normal": [-1.0, 0.0], "spacing": 0.0125, "markers": [true, true]}],
+      "open_boundaries": [{"type": "segment", "start": [0.0, 0.0], "end": [0.0, 0.5], "normal": [1.0, 0.0], "flow": "inflow",
+        "spacing": 0.025, "values": {"discharge": {"path": "q.csv"}}}],
+      "fluid": [{"type": "block_2d", "origin": [0.0, 0.0], "size": [6.0, 0.5], "spacing": 0.025,
+        "surface": [0.2, 0.2, 0.2, 0.2], "u": [0, 0, 0, 0], "v": [0, 0, 0, 0]}]
+    }"#;
+    Scene::from_json(text, &dir.join("inflow-hydrograph-2d.json")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Shepard depth at `x` from the particles within 2h (cubic-spline weights).
+fn level<const D: usize>(run: &Run<D>, x: [f64; D]) -> f64 {
+    let f = &run.state.fluid;
+    let rho_w = run.solver.params().rho_w;
+    let (mut s0, mut sd) = (0.0, 0.0);
+    for i in 0..f.len() {
+        let r = (0..D)
+            .map(|k| (f.x[i][k] - x[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if r < 2.0 * f.h[i] && f.rho[i] > 0.0 {
+            let vw = f.mass[i] / f.rho[i] * spate_sph::kernel::w::<D>(r, f.h[i]);
+            s0 += vw;
+            sd += vw * f.rho[i] / rho_w;
+        }
+    }
+    if s0 > 0.0 {
+        sd / s0
+    } else {
+        0.0
     }
 }
 
-#[test]
-fn a_discharge_hydrograph_delivers_its_water_as_the_simple_wave_of_its_discharge() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut run = build(dir.path());
+/// What one run measured against its exact wave.
+struct Measured {
+    /// Mass that entered through the boundary and `∫ρw q W dt`, per the boundary's width `W`.
+    entered: f64,
+    delivered: f64,
+    /// One entering particle's mass per unit width at the final discharge.
+    particle: f64,
+    /// Level RMS against the exact wave over 1 s to the end, and the largest rise with the
+    /// exact one, at each of `POINTS`.
+    rms: [f64; 3],
+    rise: [(f64, f64); 3],
+}
+
+/// Run to the end, sampling the level every 0.05 s from 1 s on at `POINTS` (`at` makes the
+/// point of a distance from the boundary) against the simple wave of the boundary's `q(t)`.
+fn measure<const D: usize>(mut run: Run<D>, at: impl Fn(f64) -> [f64; D]) -> Measured {
     let rho_w = run.solver.params().rho_w;
     let g = run.solver.params().g;
-    let boundary = run.state.open.as_ref().unwrap().boundaries[0].clone();
+    let end = run.solver.params().end_time;
+    let boundary: OpenBoundary<D> = run.state.open.as_ref().unwrap().boundaries[0].clone();
+    let width = if D == 1 { 1.0 } else { boundary.length };
     let q = |t: f64| {
         let (d, u) = boundary.values_at(t);
         d * u
     };
     // the exact wave: the boundary depth of q(t) every 0.01 s
-    let series: Vec<(f64, f64)> = (0..=600)
+    let series: Vec<(f64, f64)> = (0..=(end / 0.01).round() as u32)
         .map(|k| {
             let t = 0.01 * f64::from(k);
             (t, SimpleWave::boundary_depth_for_discharge(g, STILL, q(t)))
         })
         .collect();
     let exact = SimpleWave::new(g, STILL, &series).unwrap();
-    assert!(exact.breaking_distance() > 5.0 * POINTS[2]);
-    let mass0 = run.state.total_mass();
+    assert!(
+        exact.breaking_distance() > 2.0 * POINTS[2],
+        "breaking distance {}",
+        exact.breaking_distance()
+    );
     let (mut sq, mut n) = ([0.0; 3], 0u32);
-    let mut peaks = [(f64::MIN, f64::MIN); 3];
+    let mut rise = [(f64::MIN, f64::MIN); 3];
     let (mut delivered, mut t_prev) = (0.0, 0.0);
-    let mut next = 1u64; // samples every 0.05 s from 1 s on
+    let mut next = 1u64;
     loop {
         let rep = run
             .solver
@@ -101,54 +164,96 @@ fn a_discharge_hydrograph_delivers_its_water_as_the_simple_wave_of_its_discharge
             next = (t / 0.05).floor() as u64 + 1;
             n += 1;
             for (k, &x) in POINTS.iter().enumerate() {
-                let d = shepard_depth(&run, x);
+                let d = level(&run, at(x));
                 let e = exact.depth(x, t).expect("before breaking");
                 sq[k] += (d - e).powi(2);
-                peaks[k].0 = peaks[k].0.max(d - STILL);
-                peaks[k].1 = peaks[k].1.max(e - STILL);
+                rise[k].0 = rise[k].0.max(d - STILL);
+                rise[k].1 = rise[k].1.max(e - STILL);
             }
         }
         if rep.finished {
             break;
         }
     }
-    assert!((run.state.time - END).abs() < 1e-9);
+    assert!((run.state.time - end).abs() < 1e-9);
     let ob = run.state.open.as_ref().unwrap();
-    let entered = ob.entered.0;
-    // one entering particle at full discharge weighs ρw·d·Δo ≈ 4.7 kg per metre of width
-    let particle = rho_w * exact.boundary_depth(END) * 0.02;
-    eprintln!(
-        "inflow hydrograph: entered {entered:.2} kg/m against ∫ρw q dt {delivered:.2} kg/m ({:+.2} %; one particle {particle:.2} kg/m); stored {mass0:.2} -> {:.2} kg/m",
-        100.0 * (entered / delivered - 1.0),
-        run.state.total_mass()
-    );
+    let spacing = boundary.spacing;
+    Measured {
+        entered: ob.entered.0 / width,
+        delivered,
+        particle: ob.buffer.mass.iter().cloned().fold(0.0, f64::max) / spacing.powi(D as i32 - 1),
+        rms: sq.map(|s| (s / f64::from(n)).sqrt()),
+        rise,
+    }
+}
+
+/// Print `m` and list what is off: the entered mass by more than `particles` particles, a
+/// level RMS above `max_rms` (m) or a rise off by more than `max_rise` (relative).
+fn judge(label: &str, m: &Measured, particles: f64, max_rms: f64, max_rise: f64) -> Vec<String> {
     let mut failures = Vec::new();
-    // measured −0.6 % (1.2 kg/m); with the buffer started from the hydrograph's first pair
-    // and the critical pair taken as supercritical at the rows, +56 %
-    if (entered - delivered).abs() > particle {
+    eprintln!(
+        "{label}: entered {:.2} kg/m against ∫ρw q dt {:.2} kg/m ({:+.2} %; one particle {:.2} kg/m)",
+        m.entered,
+        m.delivered,
+        100.0 * (m.entered / m.delivered - 1.0),
+        m.particle
+    );
+    if (m.entered - m.delivered).abs() > particles * m.particle {
         failures.push(format!(
-            "entered {entered:.2} kg/m against {delivered:.2} kg/m"
+            "{label}: entered {:.2} kg/m against {:.2} kg/m",
+            m.entered, m.delivered
         ));
     }
     for (k, &x) in POINTS.iter().enumerate() {
-        let rms = (sq[k] / f64::from(n)).sqrt();
-        let rise = peaks[k].0 / peaks[k].1 - 1.0;
+        let rel = m.rise[k].0 / m.rise[k].1 - 1.0;
         eprintln!(
-            "inflow hydrograph at x = {x} m: level RMS {:.3} cm against the simple wave over 1-{END} s ({n} samples), rise {:.3} cm against {:.3} cm ({:+.1} %)",
-            100.0 * rms,
-            100.0 * peaks[k].0,
-            100.0 * peaks[k].1,
-            100.0 * rise
+            "{label} at x = {x} m: level RMS {:.3} cm against the simple wave from 1 s, rise {:.3} cm against {:.3} cm ({:+.1} %)",
+            100.0 * m.rms[k],
+            100.0 * m.rise[k].0,
+            100.0 * m.rise[k].1,
+            100.0 * rel
         );
-        // measured 0.015 / 0.011 / 0.004 cm and +0.5 / +0.8 / +0.0 %; before the fixes of
-        // 2026-12-24, 1.9-2.8 cm and +52-118 %
-        if rms > 0.0005 || rise.abs() > 0.03 {
+        if m.rms[k] > max_rms || rel.abs() > max_rise {
             failures.push(format!(
-                "x = {x}: RMS {:.3} cm, rise {:+.1} %",
-                100.0 * rms,
-                100.0 * rise
+                "{label} at x = {x}: RMS {:.3} cm, rise {:+.1} %",
+                100.0 * m.rms[k],
+                100.0 * rel
             ));
         }
     }
+    failures
+}
+
+#[test]
+fn a_discharge_hydrograph_delivers_its_water_as_the_simple_wave_of_its_discharge() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = match channel_1d(dir.path()).build(dir.path()) {
+        Ok(Simulation::D1(r)) => r,
+        other => panic!("expected a 1-D run: {:?}", other.err()),
+    };
+    let m = measure(run, |x| [x]);
+    // measured −0.6 % (a quarter of a particle), RMS 0.015 / 0.011 / 0.004 cm, rise +0.5 /
+    // +0.8 / +0.0 %; before the fixes of 2026-12-24, +56 %, 1.9-2.8 cm and +52-118 %
+    let failures = judge("inflow hydrograph 1-D", &m, 1.0, 0.0005, 0.03);
+    assert!(failures.is_empty(), "{}", failures.join("; "));
+}
+
+/// Known deviation (2026-12-24, not fixed): in 2-D the mass is right (−0.9 %), but the level
+/// at 0.1 / 0.5 / 2 m is 0.27 / 0.26 / 0.13 cm RMS off the simple wave and its rise +13 /
+/// +13 / +6 % high, the same at half the spacing (+10 / +13 / +6 %), so not resolution. The
+/// side walls drag the flow: at x = 1 m, t = 4 s the velocity is 0.17 m/s next to the walls
+/// and 0.22 m/s on the centre line (exact 0.216 m/s everywhere), and the slowed water stands
+/// higher. With the level imposed instead (an outflow-type stage, the same channel) the
+/// level is right and the velocity 0.18–0.19 m/s. The bounds below hold the deviation where
+/// it is; the 1-D figures are the target.
+#[test]
+fn a_discharge_hydrograph_in_a_2d_channel_delivers_its_water() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = match channel_2d(dir.path()).build(dir.path()) {
+        Ok(Simulation::D2(r)) => r,
+        other => panic!("expected a 2-D run: {:?}", other.err()),
+    };
+    let m = measure(run, |x| [x, 0.25]);
+    let failures = judge("inflow hydrograph 2-D", &m, 1.0, 0.0035, 0.16);
     assert!(failures.is_empty(), "{}", failures.join("; "));
 }

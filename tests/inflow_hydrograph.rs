@@ -241,11 +241,12 @@ fn a_discharge_hydrograph_delivers_its_water_as_the_simple_wave_of_its_discharge
 /// Known deviation (2026-12-24, not fixed): in 2-D the mass is right (−0.9 %), but the level
 /// at 0.1 / 0.5 / 2 m is 0.27 / 0.26 / 0.13 cm RMS off the simple wave and its rise +13 /
 /// +13 / +6 % high, the same at half the spacing (+10 / +13 / +6 %), so not resolution. The
-/// side walls drag the flow: at x = 1 m, t = 4 s the velocity is 0.17 m/s next to the walls
-/// and 0.22 m/s on the centre line (exact 0.216 m/s everywhere), and the slowed water stands
-/// higher. With the level imposed instead (an outflow-type stage, the same channel) the
-/// level is right and the velocity 0.18–0.19 m/s. The bounds below hold the deviation where
-/// it is; the 1-D figures are the target.
+/// water next to the side walls is slow: at x = 1 m, t = 4 s the velocity is 0.17 m/s next
+/// to the walls and 0.22 m/s on the centre line (exact 0.216 m/s everywhere), and the slowed
+/// water stands higher. In a 2 m wide channel the centre line is within 0.1 cm; without
+/// MUSCL the whole channel is slow (0.20 m/s) and 0.6 cm high. Not the inflow's corners
+/// (walls carried 0.06 m behind the boundary: the same). The bounds below hold the deviation
+/// where it is; the 1-D figures are the target (docs/benchmarks.md, seventeenth session).
 #[test]
 fn a_discharge_hydrograph_in_a_2d_channel_delivers_its_water() {
     let dir = tempfile::tempdir().unwrap();

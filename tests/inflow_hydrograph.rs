@@ -245,8 +245,11 @@ fn a_discharge_hydrograph_delivers_its_water_as_the_simple_wave_of_its_discharge
 /// to the walls and 0.22 m/s on the centre line (exact 0.216 m/s everywhere), and the slowed
 /// water stands higher. In a 2 m wide channel the centre line is within 0.1 cm; without
 /// MUSCL the whole channel is slow (0.20 m/s) and 0.6 cm high. Not the inflow's corners
-/// (walls carried 0.06 m behind the boundary: the same). The bounds below hold the deviation
-/// where it is; the 1-D figures are the target (docs/benchmarks.md, seventeenth session).
+/// (walls carried 0.06 m behind the boundary: the same). The cause is the ghosts' tangential
+/// pull; a fix is on branch `exp/wall-band` and in `docs/experiments/wall-band-s17.diff`
+/// (RMS 0.035–0.042 cm, rise within 2.2 %), not yet landed. The bounds below hold the
+/// deviation where it is; the 1-D figures are the target (docs/benchmarks.md, seventeenth
+/// session).
 #[test]
 fn a_discharge_hydrograph_in_a_2d_channel_delivers_its_water() {
     let dir = tempfile::tempdir().unwrap();

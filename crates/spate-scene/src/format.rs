@@ -377,8 +377,9 @@ pub enum Wall {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FlowKind {
-    /// The velocity along the inward normal is imposed (and the depth too when the inflow is
-    /// supercritical); the depth otherwise follows from the water.
+    /// The discharge `depth × velocity` along the inward normal is imposed, the depth
+    /// following from the water's outgoing invariant (both values when the imposed pair is
+    /// supercritical).
     Inflow,
     /// The depth is imposed while the flow through the boundary is subcritical; the velocity
     /// follows from the water (a supercritical outflow takes everything from the water).

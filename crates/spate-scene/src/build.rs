@@ -816,12 +816,7 @@ pub fn build_run<const D: usize>(scene: &Scene, base: &Path) -> Result<Run<D>, S
         });
     }
     let walls = walls::<D>(scene);
-    let mut open = open_boundaries::<D>(scene, base, f.id.len() as u64, bottom.as_ref())?;
-    if let Some(ob) = open.as_mut() {
-        // the buffers start from the boundary conditions on the water beside them (an
-        // inflow hydrograph's first pair need not be the water's state)
-        ob.update(&f, 0.0, scene.physics.g, rw);
-    }
+    let open = open_boundaries::<D>(scene, base, f.id.len() as u64, bottom.as_ref())?;
     // (largest h0, lightest and heaviest mass, largest nominal area) at build time: the
     // refinement's references
     let f_stats = (

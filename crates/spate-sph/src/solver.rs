@@ -501,6 +501,15 @@ fn init_impl<const D: usize>(
     loops: PairLoops<D>,
     st: &mut State<D>,
 ) {
+    if model.open {
+        // the buffers start from the boundary conditions on the water laid out beside them
+        // (an inflow hydrograph's first imposed pair need not be the water's state), before
+        // their masses enter the summation below
+        let (fl, time) = (&st.fluid, st.time);
+        if let Some(ob) = st.open.as_mut() {
+            ob.update(fl, time, p.g, p.rho_w);
+        }
+    }
     let n = st.fluid.len();
     st.fluid.alpha.resize(n, 0.0);
     if model.bed {

@@ -333,8 +333,10 @@ fn split_merge_run_is_thread_count_independent() {
 /// (α² of the mother's) the summation depth dipped at every wall, the front was drawn onto
 /// the wall lines and parked there by the drift check (9e-6 m off at outputs), and the
 /// wall limit cut the time step to ~1e-4 s: 365 steps to 1.2 s instead of 160, 12.7 m deep. Now
-/// the closest is 3.8 mm and the deepest 0.19 m (the Fortran's gate-corner spike at full
-/// resolution is 0.189 m).
+/// the closest is 3.3 mm and the deepest 0.21 m, 166 steps (3.8 mm and 0.19 m before the ghost
+/// rows' floor of 2026-12-24, `walls.rs`; the Fortran's gate-corner spike at full resolution
+/// is 0.189 m). The floor is `ℓ/4` because at `ℓ/2` or `ℓ` this test fails: the daughters
+/// then reach the wall lines (8e-6 and 1.2e-6 m off).
 #[test]
 fn split_daughters_at_a_wall_are_held_off_it_like_unsplit_water() {
     let mut s = scene("parma-dam-break-2d-split");

@@ -254,3 +254,72 @@ fn each_step_names_the_particle_that_set_its_time_step() {
         "no Courant-limited step in 40: {seen:?}"
     );
 }
+
+/// A thin fast film (1 cm deep at 4 m/s, Froude 13) runs into a wall, piles up against it and
+/// flows back. No particle may stay parked on the wall deeper than the water beside it. While
+/// the ghosts of a particle closer to the wall than `ℓ/4` were its point mirror images (as in
+/// the reference), they sat on top of a particle pressed onto the wall: at t = 0.6 s the
+/// particles within 5 mm of the wall stood at 0.096 m (median) beside water 0.010–0.012 m
+/// deep 2–5 cm out, `h` at 0.15 `h0`, and the run took 1,377 steps. With the ghost rows' floor
+/// at `ℓ/4` (2026-12-24, `walls.rs`): 0.0099 m beside 0.0099 m, 798 steps.
+#[test]
+fn a_fast_film_running_into_a_wall_leaves_no_particle_parked_on_it() {
+    let text = r#"{
+      "name": "film-impact-2d",
+      "description": "A 1 cm film at 4 m/s runs into the wall at x = 1 m (tests/walls.rs)",
+      "dimension": 2,
+      "numerics": {"stabilisation": {"kind": "lax_friedrichs"}, "muscl": true,
+        "newton_raphson": {"tolerance": 0.001, "every_steps": 1, "max_iterations": 50},
+        "time_step": {"variable": true, "max": 10.0, "courant": 0.4}, "h_coefficient": 1.2},
+      "time": {"end": 0.6, "output_interval": 0.6},
+      "domain": {"min": [-0.1, -0.05], "max": [1.1, 0.35]},
+      "bed": {"type": "flat", "elevation": 0.0},
+      "walls": [
+        {"type": "segment", "start": [0.0, 0.0], "end": [1.0, 0.0], "normal": [0.0, 1.0], "spacing": 0.005, "markers": [true, true]},
+        {"type": "segment", "start": [1.0, 0.0], "end": [1.0, 0.3], "normal": [-1.0, 0.0], "spacing": 0.005, "markers": [true, true]},
+        {"type": "segment", "start": [1.0, 0.3], "end": [0.0, 0.3], "normal": [0.0, -1.0], "spacing": 0.005, "markers": [true, true]},
+        {"type": "segment", "start": [0.0, 0.3], "end": [0.0, 0.0], "normal": [1.0, 0.0], "spacing": 0.005, "markers": [true, true]}],
+      "fluid": [{"type": "block_2d", "origin": [0.0, 0.0], "size": [0.5, 0.3], "spacing": 0.01,
+        "surface": [0.01, 0.01, 0.01, 0.01], "u": [4.0, 4.0, 4.0, 4.0], "v": [0, 0, 0, 0]}]
+    }"#;
+    let scene = Scene::from_json(text, &jobs_dir().join("film-impact-2d.json"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut run = build2(&scene);
+    let (n0, m0) = (run.state.fluid.len(), run.state.total_mass());
+    let mut steps = 0u64;
+    run_to_output(&mut run, 1, |_, _| steps += 1);
+    assert_eq!(run.state.fluid.len(), n0, "a particle left the tank");
+    assert_eq!(run.state.total_mass(), m0);
+    // depths across the middle of the channel (away from the side walls' corners)
+    let (mut on_wall, mut beside) = (Vec::new(), Vec::new());
+    for i in 0..run.state.fluid.len() {
+        let x = run.state.fluid.x[i];
+        if !(0.05..=0.25).contains(&x[1]) {
+            continue;
+        }
+        let gap = 1.0 - x[0];
+        if gap < 0.005 {
+            on_wall.push(depth(&run, i));
+        } else if (0.02..0.05).contains(&gap) {
+            beside.push(depth(&run, i));
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    assert!(
+        !on_wall.is_empty() && !beside.is_empty(),
+        "no water at the wall at t = 0.6 s"
+    );
+    let (dw, db) = (median(&mut on_wall), median(&mut beside));
+    eprintln!(
+        "film into a wall, t = 0.6 s: median depth {dw:.4} m within 5 mm of the wall ({} particles), {db:.4} m 2-5 cm out ({}); {steps} steps",
+        on_wall.len(),
+        beside.len()
+    );
+    assert!(
+        dw < 1.5 * db,
+        "particles parked on the wall at {dw} m beside water {db} m deep"
+    );
+}

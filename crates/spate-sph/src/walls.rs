@@ -10,7 +10,10 @@
 //! Deviations from the reference, each a fix listed in SCHEME.md §14: the clamp acts on the
 //! normal component only (rotation invariant; the component-wise clamp reads still water
 //! 1.3 % too deep at a 45° wall), the ghost sound speed is `c_i` (the reference's
-//! `0.5 + (c_i + c_g)` is a typo), and the wall time-step limit is `0.5·|r|²/|v·r|`.
+//! `0.5 + (c_i + c_g)` is a typo), and the wall time-step limit is `0.5·|r|²/|v·r|`. One
+//! more of Spate's own (2026-12-24): in 2-D the ghost rows of a straight wall stay at least
+//! `ℓ/4` and `3ℓ/4` behind it, where the reference's mirror images of a particle on the wall
+//! fall on top of it ([`Walls::for_each_ghost`]).
 //!
 //! The ghosts' repulsion scales with the particle's own depth, so a near-dry particle at a
 //! shoreline against a wall feels almost none and the reference lets such particles through
@@ -21,6 +24,17 @@
 use crate::neighbours::CellGrid;
 use crate::state::{Matrix, Vector};
 use serde::{Deserialize, Serialize};
+
+/// A frame axis within this cosine of the wall normal is the normal itself (a straight wall's
+/// frame, `wall_frame`); a right-angled corner's axes are at 45° to its mean normal.
+const NORMAL_AXIS: f64 = 1.0 - 1e-9;
+
+/// Nearest that a 2-D ghost row may come behind a straight wall, in units of `ℓ` (the first
+/// row; the second stands three times as far). A particle closer to the wall than `ℓ/4`
+/// keeps its ghosts there instead of at its own mirror distance. Measured 2026-12-24: 1 (rows
+/// always at `ℓ`, `3ℓ`) let split daughters of the coarse Parma case reach the side walls
+/// (1.2e-6 m off, `tests/refinement.rs`), 0.5 too (8e-6 m); at 1/4 they stay 3.3 mm off.
+const GHOST_ROW_FLOOR: f64 = 0.25;
 
 /// The mass rule of a fluid particle's ghosts.
 ///
@@ -177,6 +191,17 @@ impl<const D: usize> Walls<D> {
     /// Call `f(r_ig, v_g, m_g)` for every ghost of a fluid particle that lies inside its
     /// kernel support (`r_ig = x_i − x_g`, `|r_ig| < 2h`); `mass` is the rule of `m_g`
     /// ([`GhostMass`]; a plain `f64` is the reference's creation mass `m0`).
+    ///
+    /// A particle closer to a wall than `ℓ` sees point mirror images of itself, at `2d` and
+    /// `4d` for a distance `d`, as in the reference. In 2-D, on a straight wall, the rows stop
+    /// at `ℓ/4` and `3ℓ/4` behind it ([`GHOST_ROW_FLOOR`]). Without that floor the ghosts of
+    /// a particle pressed onto the wall (the drift check parks a particle there) sat on top of
+    /// it: their push along the normal vanished with `d`, nothing lifted the particle off the
+    /// wall, and their weight in its summation depth grew without bound as its `h` fell. A
+    /// thin film's particles stayed parked on the wall at 8 times the depth of the water
+    /// beside them (`tests/walls.rs`, the film impact). Particles at `d ≥ ℓ/4`, the lattice's
+    /// rows at rest among them, see the reference's ghosts, bit for bit; 1-D ends keep the
+    /// reference's mirror images.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn for_each_ghost(
@@ -210,15 +235,22 @@ impl<const D: usize> Walls<D> {
             }
             let dlen = d.norm();
             let ell = dv * h / h0;
-            // offset of the first ghost behind the virtual particle, clamped per frame axis:
-            // component c is d_c·ℓ/max(ℓ, d_c·n_c) (a mirror image, at most ℓ deep)
+            // offset of the first ghost behind the virtual particle, per frame axis: component
+            // c is d_c·ℓ/max(ℓ, d_c·n_c) (a mirror image, at most ℓ deep); along a 2-D straight
+            // wall's own normal also at least ℓ/4 deep (see `Walls::for_each_ghost`)
             let frame = &self.frame[v];
             let mut offset = Vector::<D>::zeros();
+            let mut lifted = false;
             for c in 0..D {
                 let e = frame.column(c);
                 let dc = d.dot(&e);
                 let nc = n.dot(&e);
-                offset += e * (dc * ell / ell.max(dc * nc));
+                offset += if D > 1 && nc > NORMAL_AXIS && dc < GHOST_ROW_FLOOR * ell {
+                    lifted = true;
+                    e * (GHOST_ROW_FLOOR * ell)
+                } else {
+                    e * (dc * ell / ell.max(dc * nc))
+                };
             }
             let mass = rule.of::<D>(dv, h, h0, coef);
             let vn = vi.dot(&n);
@@ -228,7 +260,13 @@ impl<const D: usize> Walls<D> {
                 let r = xi - xg;
                 let r2 = r.norm_squared();
                 if r2 < support2 {
-                    let vg = vt + n * (vn * (1.0 - r2.sqrt() / dlen));
+                    // the normal part vanishes linearly on the wall; a lifted row keeps the
+                    // values of the mirror images it replaces, −vn (first) and −3vn (second)
+                    let vg = if lifted {
+                        vt + n * (vn * (1.0 - r2.sqrt() / dlen).max(-factor))
+                    } else {
+                        vt + n * (vn * (1.0 - r2.sqrt() / dlen))
+                    };
                     f(r, vg, mass);
                 }
             }

@@ -260,8 +260,8 @@ impl<const D: usize> Walls<D> {
                 let r = xi - xg;
                 let r2 = r.norm_squared();
                 if r2 < support2 {
-                    // the normal part vanishes linearly on the wall; a lifted row keeps the
-                    // values of the mirror images it replaces, −vn (first) and −3vn (second)
+                    // the normal part vanishes linearly on the wall; on a lifted row it is at
+                    // most the mirror images' −vn (first row) and −3vn (second)
                     let vg = if lifted {
                         vt + n * (vn * (1.0 - r2.sqrt() / dlen).max(-factor))
                     } else {
@@ -477,6 +477,61 @@ mod tests {
                 normal: [-1.0, 0.0],
             },
         ]
+    }
+
+    /// The normal offsets `r·n` of a particle's ghosts through a straight wall y = 0 of
+    /// virtual particles `dv` apart, at height `d` above the virtual particle at x = 0.
+    fn ghost_heights(d: f64, h: f64, h0: f64, dv: f64) -> Vec<(f64, f64)> {
+        let mut w = Walls::<2>::default();
+        for k in -20..=20 {
+            w.push(V2::new(f64::from(k) * dv, 0.0), V2::new(0.0, 1.0), dv);
+        }
+        let grid = CellGrid::build(&w.x, 2.0 * h);
+        let mut out = Vec::new();
+        let v = V2::new(0.1, -0.2);
+        w.for_each_ghost(&grid, &V2::new(0.0, d), &v, h, h0, 1.0, 1.2, |r, vg, _| {
+            if r[0].abs() < 1e-12 {
+                out.push((r[1], vg[1])); // the ghosts through the virtual particle below
+            }
+        });
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+
+    #[test]
+    fn ghosts_of_a_particle_on_a_wall_stay_a_quarter_row_behind_it() {
+        let (dv, h0) = (0.01, 0.024);
+        let ell = dv; // h = h0
+                      // at d ≥ ℓ/4 the reference's mirror images: 2d and 4d from the particle, −vn and −3vn
+        let g = ghost_heights(0.5 * ell, h0, h0, dv);
+        assert_eq!(g.len(), 2);
+        assert!(
+            (g[0].0 - ell).abs() < 1e-15 && (g[1].0 - 2.0 * ell).abs() < 1e-15,
+            "{g:?}"
+        );
+        assert!(
+            (g[0].1 - 0.2).abs() < 1e-15 && (g[1].1 - 0.6).abs() < 1e-15,
+            "{g:?}"
+        );
+        // just inside ℓ/4: rows lifted to ℓ/4 and 3ℓ/4 behind the wall, normal velocities
+        // capped at the mirror images' −vn and −3vn
+        let d = 0.22 * ell;
+        let g = ghost_heights(d, h0, h0, dv);
+        assert_eq!(g.len(), 2);
+        assert!((g[0].0 - (d + 0.25 * ell)).abs() < 1e-15, "{g:?}");
+        assert!((g[1].0 - (d + 0.75 * ell)).abs() < 1e-15, "{g:?}");
+        assert!(
+            (g[0].1 - 0.2).abs() < 1e-15 && (g[1].1 - 0.6).abs() < 1e-15,
+            "{g:?}"
+        );
+        // a particle on the wall line: its ghosts stay ℓ/4 and 3ℓ/4 off it (the reference
+        // put them at 0.2ℓ and 0.6ℓ, from its floor on the distance, and at 2d, 4d above it)
+        let d = 1e-9 * ell;
+        let g = ghost_heights(d, h0, h0, dv);
+        assert_eq!(g.len(), 2);
+        assert!((g[0].0 - (d + 0.25 * ell)).abs() < 1e-15, "{g:?}");
+        assert!((g[1].0 - (d + 0.75 * ell)).abs() < 1e-15, "{g:?}");
+        assert!(g.iter().all(|x| x.1.abs() <= 0.6), "{g:?}");
     }
 
     fn drift(shapes: &[WallShape], from: V2, to: V2, v: V2) -> (bool, V2, V2) {

@@ -262,12 +262,9 @@ impl<const D: usize> Walls<D> {
                 if r2 < support2 {
                     // the normal part vanishes linearly on the wall; on a lifted row it is at
                     // most the mirror images' −vn (first row) and −3vn (second)
-                    let vg = if lifted {
-                        vt + n * (vn * (1.0 - r2.sqrt() / dlen).max(-factor))
-                    } else {
-                        vt + n * (vn * (1.0 - r2.sqrt() / dlen))
-                    };
-                    f(r, vg, mass);
+                    let along = 1.0 - r2.sqrt() / dlen;
+                    let along = if lifted { along.max(-factor) } else { along };
+                    f(r, vt + n * (vn * along), mass);
                 }
             }
         });
@@ -501,8 +498,9 @@ mod tests {
     #[test]
     fn ghosts_of_a_particle_on_a_wall_stay_a_quarter_row_behind_it() {
         let (dv, h0) = (0.01, 0.024);
-        let ell = dv; // h = h0
-                      // at d ≥ ℓ/4 the reference's mirror images: 2d and 4d from the particle, −vn and −3vn
+        // h = h0, so ℓ = Δv; at d ≥ ℓ/4 the reference's mirror images: 2d and 4d from the
+        // particle, −vn and −3vn
+        let ell = dv;
         let g = ghost_heights(0.5 * ell, h0, h0, dv);
         assert_eq!(g.len(), 2);
         assert!(

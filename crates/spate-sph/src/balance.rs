@@ -103,7 +103,18 @@ pub struct SupportDeficit<const D: usize> {
     pub count: f64,
     /// `Σ n_j ∇_iW_ij(h_i)` (points into the water at an edge).
     pub count_gradient: Vector<D>,
+    /// The Shepard sum of volumes `Σ V_j W_ij(h_i)`, the particle itself, its ghosts and
+    /// buffer particles included: ≈ 1 for a sound particle distribution, well above 1 where
+    /// particles crowd together ([`SupportDeficit::crowd`]).
+    pub volume: f64,
 }
+
+/// Shepard sum of volumes ([`SupportDeficit::volume`]) up to which a support counts as
+/// sound: a lake at rest, a front and a run-up stay below it (at most 1.06 on the Okushiri
+/// tank before a collapse).
+pub const CROWD_ONSET: f64 = 1.5;
+/// Shepard sum of volumes at and above which the crowd weight is 1.
+pub const CROWD_FULL: f64 = 3.0;
 
 /// Edge indicator `e` below which a support counts as complete (no front: the interior of
 /// a lake at rest on its lattice is at round-off); the front weight grows linearly to 1 at
@@ -119,21 +130,42 @@ impl<const D: usize> SupportDeficit<D> {
         SupportDeficit {
             count: 0.0,
             count_gradient: Vector::<D>::zeros(),
+            volume: 0.0,
         }
     }
 
-    /// Add the particle itself: count 1 at `W(0, h_i)`.
+    /// Add the particle itself, of volume `vol`: count 1 at `W(0, h_i)`.
     #[inline(always)]
-    pub fn add_self(&mut self, w0: f64) {
+    pub fn add_self(&mut self, w0: f64, vol: f64) {
         self.count += w0;
+        self.volume += vol * w0;
     }
 
-    /// Add a neighbour of particle count `n` with kernel value `w` and gradient
-    /// `grad = ∇_iW_ij(h_i)`.
+    /// Add a neighbour of particle count `n` and volume `vol` with kernel value `w` and
+    /// gradient `grad = ∇_iW_ij(h_i)`.
     #[inline(always)]
-    pub fn add(&mut self, n: f64, w: f64, grad: &Vector<D>) {
+    pub fn add(&mut self, n: f64, vol: f64, w: f64, grad: &Vector<D>) {
         self.count += n * w;
         self.count_gradient += grad * n;
+        self.volume += vol * w;
+    }
+
+    /// The crowd weight in (0, 1], or `None` for a sound support.
+    ///
+    /// The difference form has no pressure between two particles of equal surface, so
+    /// nothing keeps particles apart where they converge (a run-up stopping against rising
+    /// ground): they clump, the summation depth of the clump grows, its `h` shrinks until the
+    /// support holds the clump alone, which then sees no surface difference and stays
+    /// (the balanced Okushiri run: depths of 0.02–1.4 m in water 2 mm deep). The reference
+    /// form's symmetric pressure is a repulsion that grows with the depth, so it takes over
+    /// where the volumes within the support add up to well over one: from
+    /// [`CROWD_ONSET`] linearly to [`CROWD_FULL`].
+    #[inline(always)]
+    pub fn crowd(&self) -> Option<f64> {
+        if self.volume.is_nan() || self.volume <= CROWD_ONSET {
+            return None;
+        }
+        Some(((self.volume - CROWD_ONSET) / (CROWD_FULL - CROWD_ONSET)).min(1.0))
     }
 
     /// For smoothing length `h`: the front weight in (0, 1], or `None` where the support is
@@ -504,7 +536,7 @@ mod tests {
         // one-sided support: neighbours only at x < 0, as at the edge of a block
         let k = Scaled::new::<2>(0.6);
         let mut d = SupportDeficit::<2>::new();
-        d.add_self(k.value(0.0));
+        d.add_self(k.value(0.0), 0.25);
         for a in 0..=2 {
             for b in -2i32..=2 {
                 if a == 0 && b == 0 {
@@ -512,7 +544,7 @@ mod tests {
                 }
                 let rv = Vector2::new(a as f64 * 0.5, b as f64 * 0.5); // x_i − x_j
                 let r = rv.norm();
-                d.add(1.0, k.value(r), &(rv * (k.slope(r) / r)));
+                d.add(1.0, 0.25, k.value(r), &(rv * (k.slope(r) / r)));
             }
         }
         let weight = d.front(0.6).expect("an edge particle");
@@ -526,10 +558,47 @@ mod tests {
         assert_eq!(front_blend(weight, 0.1, 0.1, -5.0), weight);
         // a symmetric (full) support: no term
         let mut full = SupportDeficit::<2>::new();
-        full.add_self(1.0);
-        full.add(1.0, 0.5, &Vector2::new(0.3, 0.0));
-        full.add(1.0, 0.5, &Vector2::new(-0.3, 0.0));
+        full.add_self(1.0, 0.5);
+        full.add(1.0, 0.5, 0.5, &Vector2::new(0.3, 0.0));
+        full.add(1.0, 0.5, 0.5, &Vector2::new(-0.3, 0.0));
         assert!(full.front(0.6).is_none());
+    }
+
+    /// Shepard sum of volumes of a square lattice of spacing `dx` around a particle with
+    /// smoothing length `h`, each volume `vol`.
+    fn lattice_volume(dx: f64, h: f64, vol: f64) -> SupportDeficit<2> {
+        let k = Scaled::new::<2>(h);
+        let mut d = SupportDeficit::<2>::new();
+        d.add_self(k.value(0.0), vol);
+        let n = (2.0 * h / dx).ceil() as i32;
+        for a in -n..=n {
+            for b in -n..=n {
+                if a == 0 && b == 0 {
+                    continue;
+                }
+                let rv = Vector2::new(a as f64 * dx, b as f64 * dx);
+                let r = rv.norm();
+                if r < 2.0 * h {
+                    d.add(1.0, vol, k.value(r), &(rv * (k.slope(r) / r)));
+                }
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn crowd_weight_is_zero_on_a_sound_lattice_and_grows_where_particles_crowd() {
+        // the scenes' lattice: h = 1.2 Δx, each particle's volume Δx²
+        let sound = lattice_volume(0.1, 0.12, 0.01);
+        assert!((sound.volume - 1.0).abs() < 0.02, "{}", sound.volume);
+        assert!(sound.crowd().is_none());
+        // the same neighbours each claiming twice their share of the area: half-way weight
+        let crowded = lattice_volume(0.1, 0.12, 0.0225);
+        let w = crowded.crowd().expect("crowded");
+        assert!((w - (crowded.volume - CROWD_ONSET) / (CROWD_FULL - CROWD_ONSET)).abs() < 1e-15);
+        assert!(w > 0.3 && w < 0.7, "{w}");
+        // four times: full weight
+        assert_eq!(lattice_volume(0.1, 0.12, 0.04).crowd(), Some(1.0));
     }
 
     /// Three particles in a row, neighbours weighted 0.2, self 0.6.

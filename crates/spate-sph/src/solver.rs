@@ -1136,8 +1136,10 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
             // and the reference pressure, which takes over at a front (see balance.rs)
             let mut p_ref = Vector::<D>::zeros();
             if balanced {
-                deficit.add_self(ai.k.value(0.0));
+                deficit.add_self(ai.k.value(0.0), ai.vol);
             }
+            // whether a buffer particle of an open boundary is in the support (balanced form)
+            let mut by_buffer = false;
             for &j in lists.of(i) {
                 let j = j as usize;
                 let rv = xi - f.x[j];
@@ -1196,7 +1198,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     if balanced {
                         // the pressure is −g∇η below; the pair keeps its stabilisation
                         surf.add(&rv, &gi, aj.vol, aj.eta - ai.eta);
-                        deficit.add(1.0, ai.k.value(r), &gi);
+                        deficit.add(1.0, aj.vol, ai.k.value(r), &gi);
                         p_ref -= (gi * bi + gj * bj) * aj.half_weight;
                         acc -= (gi + gj) * (0.5 * mj * pi);
                     } else {
@@ -1233,7 +1235,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                             let pi = stab.pi(r.dot(&(vi - vg)), r2, ci, hi, rhoi);
                             // balanced: the ghost carries η_g = η_i, no surface difference
                             let pressure = if balanced {
-                                deficit.add(mg / f.mass[i], ai.k.value(rn), &grad);
+                                deficit.add(mg / f.mass[i], mg / rhoi, ai.k.value(rn), &grad);
                                 p_ref -= grad * (mg * g / rw * bi);
                                 0.0
                             } else {
@@ -1286,7 +1288,8 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                             // a buffer particle stands on the bed under particle i (the
                             // boundaries sit where the bed is flat): η_b − η_i = d_b − d_i
                             surf.add(&rv, &gi, mb / rhob, db - di);
-                            deficit.add(1.0, ai.k.value(r), &gi);
+                            deficit.add(1.0, mb / rhob, ai.k.value(r), &gi);
+                            by_buffer = true;
                             p_ref -= gi * (mb * (bi + 1.0) * (g / (2.0 * rw)));
                             acc -= gi * (mb * pi);
                         } else {
@@ -1306,7 +1309,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
             };
             if balanced {
                 // the missing side of an edge particle: the lowest dry bed in its support
-                let blend = match deficit.front(hi) {
+                let front = match deficit.front(hi) {
                     Some(weight) => match lowest_dry_bed(sc, st, &wet_bed, &xi, hi) {
                         // a dry point less than the bed's rise over h below the surface
                         // is the shoreline between two particles, not a drop
@@ -1318,6 +1321,16 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     },
                     None => 0.0,
                 };
+                // and where particles crowd together, whose repulsion only it has
+                // (not beside an open boundary, whose buffer particles the boundary places:
+                // a particle squeezed against them is the boundary's business, and the
+                // reference form there blew up the transcritical hump's inflow)
+                let crowd = if by_buffer {
+                    0.0
+                } else {
+                    deficit.crowd().unwrap_or(0.0)
+                };
+                let blend = front.max(crowd);
                 let (gb, hb) = (&f.bed_grad[i], &f.bed_hess[i]);
                 let a_bal =
                     crate::balance::balanced_acceleration(g, surf.gradient(), &acc, &vi, gb, hb);

@@ -10,6 +10,7 @@ mod support;
 mod dam_break_1d;
 mod dam_break_2d;
 mod determinism;
+mod film_absorption;
 mod hump_1d;
 mod import_swe_sphysics;
 mod inflow_hydrograph;

@@ -257,6 +257,7 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
             None => BedBalance::SurfaceGradient,
         },
         bed_lattice: n.bed_lattice.unwrap_or(true),
+        film_absorption: n.film_absorption.unwrap_or(true),
         wall_shapes: scene
             .walls
             .iter()

@@ -123,6 +123,13 @@ pub struct Numerics {
     /// written when omitted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bed_lattice: Option<bool>,
+    /// What happens to a film particle overrun by deeper water (a shoreline particle of the
+    /// still-water lattice, a fraction of a millimetre deep, under a wave running up): `true`
+    /// (omitted) adds it to its nearest neighbour once its predicted `h` falls below a quarter
+    /// of its `h0`, so it no longer holds the time step at a tenth; `false` keeps it, as
+    /// SWE-SPHysics does. Not written when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub film_absorption: Option<bool>,
 }
 
 /// `numerics.bed_balance`: how still water over an uneven bed is kept still.

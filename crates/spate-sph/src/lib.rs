@@ -13,6 +13,7 @@
 //! Every sum over neighbours runs in a fixed order, so results are the same bits for any
 //! thread count and across checkpoint/resume.
 
+pub mod absorb;
 pub mod balance;
 mod bed;
 pub mod kernel;

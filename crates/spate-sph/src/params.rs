@@ -81,6 +81,10 @@ pub struct Params {
     /// step; `false`: always the direct sums, as SWE-SPHysics does.
     #[serde(default = "yes")]
     pub bed_lattice: bool,
+    /// Absorb film particles overrun by deeper water into a neighbour (see `absorb.rs`);
+    /// `false`: keep them, as SWE-SPHysics does.
+    #[serde(default = "yes")]
+    pub film_absorption: bool,
     /// The walls' exact geometry, which every drift is checked against (empty: no walls).
     pub wall_shapes: Vec<crate::walls::WallShape>,
     /// Splitting and merging (variable resolution); `None`: no refinement code runs.

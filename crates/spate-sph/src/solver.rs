@@ -154,6 +154,9 @@ pub struct StepReport {
     pub splits: u32,
     /// Merges this step (each removes one particle).
     pub merges: u32,
+    /// Overrun film particles absorbed by a neighbour this step (each removes one
+    /// particle; mass and momentum kept: see `absorb.rs`).
+    pub absorbed: u32,
     /// Smallest `r_ij/h_i` of this step's split daughters to any neighbour (pairing
     /// monitor); `None` on steps without splits.
     pub split_min_pair_over_h: Option<f64>,
@@ -944,6 +947,15 @@ fn step_impl<const D: usize>(
         st.fluid.retain(&keep);
         retain_vec(&mut rho_pred, &keep);
     }
+    // ---- 4a. film particles overrun by deeper water, absorbed (see absorb.rs) ----------
+    let absorbed = if p.film_absorption {
+        crate::absorb::absorb_overrun(st, &mut rho_pred)
+    } else {
+        0
+    };
+    if absorbed > 0 {
+        sc.lists = None; // indices shifted
+    }
     // ---- 4b. variable resolution: split, then merge (new particles appended in order) --
     let (mut families, mut splits, mut merges) = (Vec::new(), 0u32, 0u32);
     if let Some(rf) = p.refinement.as_ref() {
@@ -1051,6 +1063,7 @@ fn step_impl<const D: usize>(
         particles: st.fluid.len(),
         splits,
         merges,
+        absorbed,
         split_min_pair_over_h,
         output: None,
         finished: false,

@@ -317,6 +317,8 @@ struct Driver<'a, const D: usize> {
     ckpt_est: f64,
     /// Slowest recent step, seconds.
     step_max: f64,
+    /// Film particles absorbed by a neighbour since this attempt started (`StepReport::absorbed`).
+    absorbed_this_attempt: u64,
     /// Step of the newest durable checkpoint of this attempt.
     last_ckpt_step: Option<u64>,
     last_ckpt_at: Instant,
@@ -361,6 +363,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             outputs: None,
             ckpt_est: 0.0,
             step_max: 0.0,
+            absorbed_this_attempt: 0,
             last_ckpt_step: None,
             last_ckpt_at: Instant::now(),
             next_sim_ckpt: 0,
@@ -841,6 +844,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             let step_s = ts.elapsed().as_secs_f64();
             self.step_max = step_s.max(self.step_max * 0.99);
             reached.steps_this_attempt += 1;
+            self.absorbed_this_attempt += u64::from(report.absorbed);
             reached.step = Some(state.step);
             reached.time = Some(state.time);
             if report.nr_not_converged > 0 {
@@ -975,6 +979,13 @@ impl<'a, const D: usize> Driver<'a, D> {
         if state.refinement.is_some() {
             flows.push_str(&format!(", {splits} splits, {merges} merges so far"));
         }
+        // film particles overrun by deeper water and absorbed (numerics.film_absorption)
+        let absorbed = self.absorbed_this_attempt;
+        if absorbed > 0 {
+            flows.push_str(&format!(
+                ", {absorbed} film particles absorbed this attempt"
+            ));
+        }
         // what set the last step's Δt, and where: the first thing to look at when a run slows
         let dt_limit = report.dt_limit.name();
         let lim = report.dt_limiter.as_ref();
@@ -997,7 +1008,7 @@ impl<'a, const D: usize> Driver<'a, D> {
             dt_limit, limiter_id = lim.map(|l| l.id), limiter_position,
             limiter_depth = lim.map(|l| l.depth), limiter_speed = lim.map(|l| l.speed),
             particles = particles as u64, mass, removed_mass = state.ledger.removed_mass(),
-            entered_mass, left_mass, splits, merges, refinement_residual,
+            entered_mass, left_mass, splits, merges, refinement_residual, absorbed_this_attempt = absorbed,
             rate, steps_per_s = dsteps as f64 / wall, eta_s, budget_left_s,
             "step {} t = {:.4} / {end_time} s ({:.1} %), dt = {dt:.3e} s, {particles} particles, {:.3e} particle-steps/s, ETA {}{flows}",
             state.step, state.time, 100.0 * state.time / end_time, rate,

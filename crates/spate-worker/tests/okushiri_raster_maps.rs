@@ -62,6 +62,16 @@ fn peak(series: &[(f64, f64)], until: f64) -> (f64, f64) {
         )
 }
 
+/// First time the series rises through `level` (linear between samples; its end if never).
+fn arrival(series: &[(f64, f64)], level: f64) -> f64 {
+    series
+        .windows(2)
+        .find(|w| w[0].1 < level && w[1].1 >= level)
+        .map_or(series.last().map_or(0.0, |s| s.0), |w| {
+            w[0].0 + (level - w[0].1) / (w[1].1 - w[0].1) * (w[1].0 - w[0].0)
+        })
+}
+
 #[test]
 #[ignore = "by hand: the full 22.5 s Okushiri run from the raster through the worker (about 15 min on two threads)"]
 fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
@@ -95,8 +105,9 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
         let (p_sim, t_sim) = peak(&sim, 22.5);
         let (p_meas, t_meas) = peak(&meas, 22.5);
         let rel = (p_sim - p_meas) / p_meas;
+        let late = arrival(&sim, 0.5 * p_meas) - arrival(&meas, 0.5 * p_meas);
         eprintln!(
-            "okushiri-2d-raster {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s)",
+            "okushiri-2d-raster {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s); arrival (half the measured peak) {late:+.2} s",
             100.0 * rms,
             window.len(),
             100.0 * p_sim,
@@ -106,10 +117,11 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
         );
         // the bounds of tests/okushiri_2d.rs since 2026-12-24 (Manning 0.01; this run from the
         // raster has the same bottom particles: RMS 0.425 / 0.370 / 0.389 cm, peaks
-        // −7 / +1 / −6 % at +0.15 / 0.00 / −0.05 s, 2026-12-24)
-        if rms >= 0.0045 || rel.abs() >= 0.1 || (t_sim - t_meas).abs() >= 0.3 {
+        // −7 / +1 / −6 % at +0.15 / 0.00 / −0.05 s, 2026-12-24): arrival within 0.3 s, the
+        // highest sample within 0.5 s (gauge 5's crest is a plateau)
+        if rms >= 0.0045 || rel.abs() >= 0.1 || late.abs() >= 0.3 || (t_sim - t_meas).abs() >= 0.5 {
             failures.push(format!(
-                "{name}: RMS {:.3} cm, peak {:+.0} %, {:+.2} s",
+                "{name}: RMS {:.3} cm, peak {:+.0} %, {:+.2} s, arrival {late:+.2} s",
                 100.0 * rms,
                 100.0 * rel,
                 t_sim - t_meas

@@ -94,11 +94,7 @@ pub fn absorb_overrun<const D: usize>(st: &mut State<D>, rho_pred: &mut Vec<f64>
     }
     if absorbed > 0 {
         fl.retain(&keep);
-        let mut k = 0;
-        rho_pred.retain(|_| {
-            k += 1;
-            keep[k - 1]
-        });
+        crate::solver::retain_vec(rho_pred, &keep);
     }
     absorbed
 }

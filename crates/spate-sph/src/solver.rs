@@ -1151,8 +1151,6 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
             if balanced {
                 deficit.add_self(ai.k.value(0.0), ai.vol);
             }
-            // whether a buffer particle of an open boundary is in the support (balanced form)
-            let mut by_buffer = false;
             for &j in lists.of(i) {
                 let j = j as usize;
                 let rv = xi - f.x[j];
@@ -1302,7 +1300,6 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                             // boundaries sit where the bed is flat): η_b − η_i = d_b − d_i
                             surf.add(&rv, &gi, mb / rhob, db - di);
                             deficit.add(1.0, mb / rhob, ai.k.value(r), &gi);
-                            by_buffer = true;
                             p_ref -= gi * (mb * (bi + 1.0) * (g / (2.0 * rw)));
                             acc -= gi * (mb * pi);
                         } else {
@@ -1335,15 +1332,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     None => 0.0,
                 };
                 // and where particles crowd together, whose repulsion only it has
-                // (not beside an open boundary, whose buffer particles the boundary places:
-                // a particle squeezed against them is the boundary's business, and the
-                // reference form there blew up the transcritical hump's inflow)
-                let crowd = if by_buffer {
-                    0.0
-                } else {
-                    deficit.crowd().unwrap_or(0.0)
-                };
-                let blend = front.max(crowd);
+                let blend = front.max(deficit.crowd().unwrap_or(0.0));
                 let (gb, hb) = (&f.bed_grad[i], &f.bed_hess[i]);
                 let a_bal =
                     crate::balance::balanced_acceleration(g, surf.gradient(), &acc, &vi, gb, hb);
@@ -1382,7 +1371,7 @@ fn refine_particles<const D: usize>(
     Ok((families, splits, merges))
 }
 
-fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
+pub(crate) fn retain_vec(v: &mut Vec<f64>, keep: &[bool]) {
     let mut k = 0;
     v.retain(|_| {
         k += 1;

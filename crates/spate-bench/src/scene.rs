@@ -91,6 +91,11 @@ struct Outcome {
     steps: u64,
     particle_steps: u64,
     nr_not_converged: u64,
+    /// Steps that ran the depth solve, the passes (iterations) they took in all, and the
+    /// most any one step took: where the density stage's time goes.
+    nr_steps: u64,
+    nr_passes: u64,
+    nr_passes_max: u32,
     removed: u64,
     t_end: f64,
     time: Elapsed,
@@ -129,6 +134,9 @@ fn step_to_end<const D: usize>(run: &mut Run<D>, timed_stages: bool) -> anyhow::
         steps: 0,
         particle_steps: 0,
         nr_not_converged: 0,
+        nr_steps: 0,
+        nr_passes: 0,
+        nr_passes_max: 0,
         removed: 0,
         t_end: 0.0,
         time: Elapsed::default(),
@@ -152,6 +160,11 @@ fn step_to_end<const D: usize>(run: &mut Run<D>, timed_stages: bool) -> anyhow::
         .with_context(|| format!("step {} failed", run.state.step))?;
         o.steps += 1;
         o.nr_not_converged += u64::from(report.nr_not_converged);
+        if report.newton_raphson {
+            o.nr_steps += 1;
+            o.nr_passes += u64::from(report.nr_max_iterations);
+            o.nr_passes_max = o.nr_passes_max.max(report.nr_max_iterations);
+        }
         o.removed += u64::from(report.removed);
         if report.finished {
             break;
@@ -319,6 +332,15 @@ pub fn run(opts: &Options) -> anyhow::Result<()> {
     print!("{stage_text}");
     println!();
     print!("{notes}");
+    if o.nr_steps > 0 {
+        println!(
+            "Depth solve: {} steps ran it, {:.2} iterations per step on average (largest number \
+             any particle needed), at most {}.",
+            o.nr_steps,
+            o.nr_passes as f64 / o.nr_steps as f64,
+            o.nr_passes_max
+        );
+    }
 
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;

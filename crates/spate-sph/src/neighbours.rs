@@ -520,6 +520,16 @@ impl NeighbourLists {
             .all(|((h, reach), d)| h + 0.5 * (d + dmax) <= *reach)
     }
 
+    /// Whether particle `i`'s row still holds every pair it needs with smoothing length `h`
+    /// *when no particle has moved since the build*: `h ≤ reach_i`, which is
+    /// [`Self::valid_for`]'s test for that particle with zero displacements. For loops that
+    /// change `h` but not `x` (the scatter depth solve) and check only the particles whose
+    /// `h` changed.
+    #[inline]
+    pub fn holds_in_place(&self, i: usize, h: f64) -> bool {
+        h <= self.reach[i]
+    }
+
     /// Total number of stored pairs (diagnostics).
     pub fn pair_count(&self) -> usize {
         self.indices.len()

@@ -773,9 +773,18 @@ pub fn scatter_density<const D: usize>(
     // particles and neighbouring cells' particles have converged), a particle whose own
     // residual and every list neighbour's were below the tolerance keeps its ρ and h
     let mut active = vec![true; n];
+    // the particles whose h changed in the last pass (all of them before the first)
+    let mut changed: Vec<usize> = (0..n).collect();
     while passes <= max_iterations {
         passes += 1;
-        if !lists.as_ref().is_some_and(|l| l.valid_for(&f.x, &h)) {
+        // The positions do not move here, so lists built in this call stay valid as long as
+        // every h is within its reach, and only the h of last pass's active particles can
+        // have changed (`NeighbourLists::valid_for` with no displacement).
+        let stale = match lists.as_ref() {
+            None => true,
+            Some(l) => changed.iter().any(|&i| !l.holds_in_place(i, h[i])),
+        };
+        if stale {
             let reach: Vec<f64> = h.par_iter().map(|h| h * REACH_MARGIN).collect();
             lists = Some(NeighbourLists::build(&f.x, &reach));
         }
@@ -827,19 +836,34 @@ pub fn scatter_density<const D: usize>(
             .into_par_iter()
             .map(|i| (rr[i] - sums[i]).abs() < tol * rr[i])
             .collect();
-        not_converged = converged.iter().filter(|c| !**c).count() as u32;
+        let unconverged: Vec<usize> = (0..n).filter(|&i| !converged[i]).collect();
+        not_converged = unconverged.len() as u32;
         rho = sums;
-        h = (0..n)
-            .into_par_iter()
-            .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
-            .collect();
+        // an inactive particle keeps its ρ, so its h (a function of ρ alone) is unchanged
+        changed = (0..n).filter(|&i| active[i]).collect();
+        {
+            let (fr, rr) = (&*f, &rho);
+            let new_h: Vec<f64> = changed
+                .par_iter()
+                .map(|&i| h_of_rho::<D>(fr.h0[i], fr.rho0[i], rr[i]))
+                .collect();
+            for (&i, hi) in changed.iter().zip(new_h) {
+                h[i] = hi;
+            }
+        }
         if not_converged == 0 {
             break;
         }
-        active = (0..n)
-            .into_par_iter()
-            .map(|i| !(converged[i] && l.of(i).iter().all(|&j| converged[j as usize])))
-            .collect();
+        // A particle stays active if it or a list neighbour is above the tolerance. The
+        // lists are symmetric (every pair with r < 2·max(reach_i, reach_j)), so marking each
+        // unconverged particle and its row finds the same set as testing every row.
+        active.iter_mut().for_each(|a| *a = false);
+        for &j in &unconverged {
+            active[j] = true;
+            for &k in l.of(j) {
+                active[k as usize] = true;
+            }
+        }
     }
     f.rho.copy_from_slice(&rho);
     f.h = h;

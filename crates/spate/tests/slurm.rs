@@ -81,9 +81,16 @@ fn wait_running(e: &Env, id: &str, attempts: usize, secs: u64) -> Manifest {
     })
 }
 
+/// Slurm's own time limit: the slot ends, slurmctld's timer sends the warning signal, the job
+/// checkpoints, exits 75, is requeued and resumes to a bit-identical result. Tier 2 since
+/// 2026-12-24 (twentieth session): it waits out 1-minute slots (72–110 s), which made it the
+/// longest test of tier 1 by 70 s; tier 1 keeps the same chain driven by an explicit
+/// `scancel -s USR1` (`usr1_requeues_until_the_attempt_cap`, `real_worker_end_to_end`) and
+/// the batch script's `--time` and `--signal` lines (`slurm::tests::time_and_render`).
 #[test]
-fn time_limit_signal_requeue_resume_bit_identical() {
-    if !have_slurm("time_limit_signal_requeue_resume_bit_identical") {
+#[ignore = "tier 2: Slurm's own time-limit signal over 1-minute slots, 72-110 s"]
+fn tier2_time_limit_signal_requeue_resume_bit_identical() {
+    if !have_slurm("tier2_time_limit_signal_requeue_resume_bit_identical") {
         return;
     }
     let e = Env::new();
@@ -493,9 +500,9 @@ fn refined_scene(dir: &std::path::Path, f: f64) -> std::path::PathBuf {
 ///
 /// Tier 2: it needs >= 40 s of the machine's cores twice (the calibration, then the job) plus
 /// the slots and requeues, ~2 min of wall time with both cores busy (5 min on a loaded
-/// machine). Tier 1 covers its two halves: `time_limit_signal_requeue_resume_bit_identical`
+/// machine). Its two halves: `tier2_time_limit_signal_requeue_resume_bit_identical`
 /// (Slurm's own time-limit signal, exit 75, requeue, resume, bit-identical, with the test
-/// worker) and `real_worker_end_to_end` (the real worker signalled under Slurm, requeued,
+/// worker) and, in tier 1, `real_worker_end_to_end` (the real worker signalled under Slurm, requeued,
 /// resumed, every output file identical).
 #[test]
 #[ignore = "tier 2: real worker through 1-minute Slurm slots, ~2 min with both cores busy"]

@@ -335,14 +335,14 @@ fn okushiri_at_spacing(dx: f64) -> Scene {
 /// The resolution study (issue 11): the full run with the fluid at 0.015 m (1.56× the
 /// seed's particles); same bounds and figures as the seed-spacing run.
 #[test]
-#[ignore = "by hand: the Okushiri resolution study at 0.015 m, about 75,000 particles (30-60 CPU-min)"]
+#[ignore = "by hand: the Okushiri resolution study at 0.015 m, 75,132 particles (26 min on one thread as spate run of the raster scene, 2026-12-24)"]
 fn by_hand_okushiri_resolution_at_0_015() {
     full_run(okushiri_at_spacing(0.015), "okushiri-2d dx 0.015");
 }
 
 /// The resolution study at 0.0125 m (2.25× the seed's particles).
 #[test]
-#[ignore = "by hand: the Okushiri resolution study at 0.0125 m, about 108,000 particles (60-100 CPU-min)"]
+#[ignore = "by hand: the Okushiri resolution study at 0.0125 m, 108,627 particles (43 min on one thread as spate run of the raster scene, 2026-12-24)"]
 fn by_hand_okushiri_resolution_at_0_0125() {
     full_run(okushiri_at_spacing(0.0125), "okushiri-2d dx 0.0125");
 }

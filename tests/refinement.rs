@@ -381,7 +381,7 @@ fn split_daughters_at_a_wall_are_held_off_it_like_unsplit_water() {
 /// time, exact mass, no particle across a wall, the deepest particle (spikes), NR failures,
 /// and the pairing monitor.
 #[test]
-#[ignore = "long: the Parma dam break with splitting to 5.01 s, 1,184 steps, 4,374 → 17,874 particles (292 user-s on two threads, 2026-12-23); run by hand"]
+#[ignore = "long: the Parma dam break with splitting to 5.01 s, 1,144 steps, 4,374 → 17,922 particles (188 s on two threads, 2026-12-24); run by hand"]
 fn by_hand_parma_with_splitting() {
     let s = scene("parma-dam-break-2d-split");
     let mut run = build2(&s);

@@ -104,23 +104,6 @@ mod tests {
     use super::*;
     use crate::state::{Fluid, Vector};
 
-    fn state(f: Fluid<2>) -> State<2> {
-        State {
-            fluid: f,
-            bottom: None,
-            walls: None,
-            open: None,
-            refinement: None,
-            flat_elevation: 0.0,
-            time: 0.0,
-            step: 0,
-            dt_prev: 0.0,
-            next_output: 1,
-            ledger: Default::default(),
-            initial_mass: 0.0,
-        }
-    }
-
     /// Two lattice particles 10 cm deep and a film particle between them, its predicted
     /// density `ratio` times its reference one.
     fn scene(ratio: f64) -> (State<2>, Vec<f64>) {
@@ -141,7 +124,7 @@ mod tests {
         );
         f.push_particle(3, Vector::<2>::new(0.010, 0.0), v(0.0), v(0.5), m, rho, h0);
         let rho_pred = vec![rho, 0.5 * ratio, rho];
-        (state(f), rho_pred)
+        (State::at_start(f), rho_pred)
     }
 
     #[test]

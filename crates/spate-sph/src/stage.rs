@@ -171,20 +171,7 @@ mod tests {
             wall_shapes: Vec::new(),
             refinement: None,
         };
-        let mut st = State {
-            fluid: f,
-            bottom: None,
-            walls: None,
-            open: None,
-            refinement: None,
-            flat_elevation: 0.0,
-            time: 0.0,
-            step: 0,
-            dt_prev: 0.0,
-            next_output: 1,
-            ledger: Default::default(),
-            initial_mass: 0.0,
-        };
+        let mut st = State::at_start(f);
         let mut solver = Solver::new(params, false, &st);
         solver.initialise(&mut st);
         (solver, st)

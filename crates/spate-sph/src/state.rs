@@ -234,6 +234,26 @@ pub struct State<const D: usize> {
 }
 
 impl<const D: usize> State<D> {
+    /// A state at t = 0 holding only `fluid`: no bottom particles, walls, open boundaries or
+    /// refinement, a flat bed at 0, an empty ledger, the first output next. For tests and
+    /// tools that set up a few particles by hand; override fields with `..State::at_start(f)`.
+    pub fn at_start(fluid: Fluid<D>) -> Self {
+        State {
+            fluid,
+            bottom: None,
+            walls: None,
+            open: None,
+            refinement: None,
+            flat_elevation: 0.0,
+            time: 0.0,
+            step: 0,
+            dt_prev: 0.0,
+            next_output: 1,
+            ledger: Default::default(),
+            initial_mass: 0.0,
+        }
+    }
+
     /// Total mass of the fluid particles still in the run.
     pub fn total_mass(&self) -> f64 {
         self.fluid.mass.iter().sum()

@@ -29,18 +29,9 @@ fn one_particle_state(v: Vector<2>) -> State<2> {
     let mut log = RefinementLog::new(0.12, 1.0, 1.0);
     log.reference_area = 0.001;
     State {
-        fluid: f,
-        bottom: None,
-        walls: None,
-        flat_elevation: 0.0,
-        time: 0.0,
-        step: 0,
-        dt_prev: 0.0,
-        next_output: 1,
-        ledger: Default::default(),
         initial_mass: 1.0,
-        open: None,
         refinement: Some(log),
+        ..State::at_start(f)
     }
 }
 

@@ -450,18 +450,8 @@ mod tests {
             fluid.h[k] = 0.05 * (1.0 + 29.0 * (a.max(0.0) / 2.5).powi(6));
         }
         State {
-            fluid,
-            bottom: None,
-            walls: None,
-            flat_elevation: 0.0,
-            time: 0.0,
-            step: 0,
-            dt_prev: 0.0,
             next_output: 0,
-            ledger: Default::default(),
-            initial_mass: 0.0,
-            open: None,
-            refinement: None,
+            ..State::at_start(fluid)
         }
     }
 

@@ -74,18 +74,6 @@ fn peak(series: &[(f64, [f64; 3])], k: usize, until: f64) -> (f64, f64) {
         })
 }
 
-/// First time gauge `k` of a series rises through `level` (linear between samples; the end
-/// of the series if it never does).
-fn arrival(series: &[(f64, [f64; 3])], k: usize, level: f64) -> f64 {
-    series
-        .windows(2)
-        .find(|w| w[0].1[k] < level && w[1].1[k] >= level)
-        .map_or(series.last().map_or(0.0, |s| s.0), |w| {
-            let (a, b) = (&w[0], &w[1]);
-            a.0 + (level - a.1[k]) / (b.1[k] - a.1[k]) * (b.0 - a.0)
-        })
-}
-
 /// The scene with its `open_boundaries` removed (they do not parse before the feature
 /// lands; after, this still gives the closed-off scene).
 fn okushiri_without_open_boundary() -> Scene {
@@ -521,10 +509,13 @@ fn full_run(scene: Scene, label: &str) {
         let (p_meas, t_meas) = peak(&m, k, 22.5);
         let rel = (p_sim - p_meas) / p_meas;
         // arrival: the wave's rise through half the measured peak
-        let (a_sim, a_meas) = (
-            arrival(&series, k, 0.5 * p_meas),
-            arrival(&m, k, 0.5 * p_meas),
-        );
+        // a run that never rises through the level arrives infinitely late
+        let gauge = |s: &[(f64, [f64; 3])]| -> Vec<(f64, f64)> {
+            s.iter().map(|r| (r.0, r.1[k])).collect()
+        };
+        let a_sim = spate_exact::rise_time(&gauge(&series), 0.5 * p_meas).unwrap_or(f64::INFINITY);
+        let a_meas = spate_exact::rise_time(&gauge(&m), 0.5 * p_meas)
+            .expect("the measured wave rises through half its peak");
         eprintln!(
             "{label} {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s); arrival (half the measured peak) at {a_sim:.2} s vs {a_meas:.2} s ({:+.2} s)",
             100.0 * rms,

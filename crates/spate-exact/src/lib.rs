@@ -52,7 +52,7 @@ pub use error::ExactError;
 pub use hump::{HumpFlow, HumpRegime, Parabola};
 pub use lake::{LakeAtRest1D, LakeAtRest2D};
 pub use norms::{
-    depth_errors_1d, depth_errors_2d, velocity_errors_1d, velocity_errors_2d, ErrorNorms,
+    depth_errors_1d, depth_errors_2d, rise_time, velocity_errors_1d, velocity_errors_2d, ErrorNorms,
 };
 pub use radial::{Geometry, Limiter, RadialDamBreak, RadialProfile, RadialSolution};
 pub use simple_wave::SimpleWave;

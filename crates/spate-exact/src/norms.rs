@@ -164,6 +164,18 @@ pub fn velocity_errors_2d<S: Exact2D + ?Sized>(
     }
 }
 
+/// First time a sampled series `(t, value)` rises through `level`: the first pair of
+/// consecutive samples with `value < level` then `value ≥ level`, interpolated linearly
+/// between them; `None` if it never does. The arrival of a wave at a gauge, compared between
+/// a run and a measurement at the same level (e.g. half the measured peak), does not depend
+/// on how flat the crest is, as the time of the highest sample does.
+pub fn rise_time(series: &[(f64, f64)], level: f64) -> Option<f64> {
+    series
+        .windows(2)
+        .find(|w| w[0].1 < level && w[1].1 >= level)
+        .map(|w| w[0].0 + (level - w[0].1) / (w[1].1 - w[0].1) * (w[1].0 - w[0].0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,5 +223,16 @@ mod tests {
         let v = th.uniform_velocity(0.0);
         let ev2 = velocity_errors_2d(&th, 0.0, &[([5000.0, 5000.0], [v[0] + 3.0, v[1] + 4.0])]);
         assert!((ev2.l1 - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rise_time_interpolates_the_first_upward_crossing() {
+        let s = [(0.0, 0.0), (1.0, 2.0), (2.0, 0.0), (3.0, 4.0)];
+        assert_eq!(rise_time(&s, 1.0), Some(0.5));
+        // a level first reached on the second rise
+        assert_eq!(rise_time(&s, 3.0), Some(2.75));
+        assert_eq!(rise_time(&s, 5.0), None);
+        // a series already above the level does not "rise" through it
+        assert_eq!(rise_time(&[(0.0, 2.0), (1.0, 3.0)], 1.0), None);
     }
 }

@@ -14,6 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
+use spate_exact::rise_time;
 use spate_output::read_gauges;
 use spate_raster::Raster;
 use spate_worker::{run, Control, Exit, RunSpec, StderrLog};
@@ -62,16 +63,6 @@ fn peak(series: &[(f64, f64)], until: f64) -> (f64, f64) {
         )
 }
 
-/// First time the series rises through `level` (linear between samples; its end if never).
-fn arrival(series: &[(f64, f64)], level: f64) -> f64 {
-    series
-        .windows(2)
-        .find(|w| w[0].1 < level && w[1].1 >= level)
-        .map_or(series.last().map_or(0.0, |s| s.0), |w| {
-            w[0].0 + (level - w[0].1) / (w[1].1 - w[0].1) * (w[1].0 - w[0].0)
-        })
-}
-
 #[test]
 #[ignore = "by hand: the full 22.5 s Okushiri run from the raster through the worker (about 15 min on two threads)"]
 fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
@@ -105,7 +96,10 @@ fn by_hand_okushiri_from_the_raster_gauges_and_runup() {
         let (p_sim, t_sim) = peak(&sim, 22.5);
         let (p_meas, t_meas) = peak(&meas, 22.5);
         let rel = (p_sim - p_meas) / p_meas;
-        let late = arrival(&sim, 0.5 * p_meas) - arrival(&meas, 0.5 * p_meas);
+        // a run that never rises through the level arrives infinitely late
+        let late = rise_time(&sim, 0.5 * p_meas).unwrap_or(f64::INFINITY)
+            - rise_time(&meas, 0.5 * p_meas)
+                .expect("the measured wave rises through half its peak");
         eprintln!(
             "okushiri-2d-raster {name}: RMS 10–22 s {:.3} cm ({} samples); peak {:.2} cm at {t_sim:.2} s vs measured {:.2} cm at {t_meas:.2} s ({:+.0} %, {:+.2} s); arrival (half the measured peak) {late:+.2} s",
             100.0 * rms,

@@ -14,9 +14,12 @@ struct Result {
     particles: usize,
 }
 
-fn thacker(factor: f64) -> Result {
+/// One period at `factor` times the seed spacing; `exact`: the paraboloid read from its
+/// formula (the default), else summed from the bottom particles as SWE-SPHysics does.
+fn thacker(factor: f64, exact: bool) -> Result {
     let mut s = scene("thacker-2d");
     scale_spacing(&mut s, factor);
+    s.numerics.exact_bed = Some(exact);
     let exact = ThackerPlanar::seed_case(9.81).unwrap();
     let mut run = build2(&s);
     let n0 = run.state.fluid.len();
@@ -87,7 +90,7 @@ fn thacker(factor: f64) -> Result {
 /// and the Ω/NR path, in a few seconds.
 #[test]
 fn thacker_coarse_full_period_depth_velocity_and_shoreline() {
-    let r = thacker(2.0);
+    let r = thacker(2.0, true);
     eprintln!(
         "Thacker 100 m: {} particles, rel L1 at one period {:.4e}, worst over the period {:.4e}, \
          mean-velocity error ≤ {:.4} m/s, wet-centre error ≤ {:.2} m, shoreline radius error ≤ {:.1} m",
@@ -110,7 +113,7 @@ fn thacker_coarse_full_period_depth_velocity_and_shoreline() {
         r.worst_centre_err
     );
     assert!(
-        r.worst_shore_err < 100.0,
+        r.worst_shore_err < COARSE_SHORE,
         "shoreline radius off by {} m (spacing 100 m)",
         r.worst_shore_err
     );
@@ -119,37 +122,49 @@ fn thacker_coarse_full_period_depth_velocity_and_shoreline() {
 #[test]
 #[ignore = "tier 2: Thacker at 100 m and 50 m, one period each"]
 fn tier2_thacker_full_period_depth_velocity_and_shoreline() {
-    let coarse = thacker(2.0);
-    let base = thacker(1.0);
-    for (name, r) in [("100 m", &coarse), ("50 m", &base)] {
+    let coarse = thacker(2.0, true);
+    let base = thacker(1.0, true);
+    // the bed summed from the bottom particles, side by side
+    let summed = thacker(1.0, false);
+    for (name, r) in [
+        ("100 m", &coarse),
+        ("50 m", &base),
+        ("50 m, bed summed", &summed),
+    ] {
         eprintln!(
             "Thacker {name}: {} particles, rel L1 at one period {:.4e}, worst over the period {:.4e}, \
              mean-velocity error ≤ {:.4} m/s, wet-centre error ≤ {:.2} m, shoreline radius error ≤ {:.1} m",
             r.particles, r.l1_end, r.worst_l1, r.worst_speed_err, r.worst_centre_err, r.worst_shore_err
         );
     }
-    // the original Fortran reaches 0.13 % at one period at 50 m
-    assert!(base.l1_end < 1.0e-3, "L1 at one period {:.4e}", base.l1_end);
-    assert!(
-        base.worst_l1 < 1.2e-3,
-        "worst L1 over the period {:.4e}",
-        base.worst_l1
-    );
-    assert!(
-        base.worst_speed_err < 0.005,
-        "mean velocity off by {}",
-        base.worst_speed_err
-    );
-    assert!(
-        base.worst_centre_err < 1.0,
-        "wet-disc centre off by {} m",
-        base.worst_centre_err
-    );
-    assert!(
-        base.worst_shore_err < 50.0,
-        "shoreline radius off by {} m (spacing 50 m)",
-        base.worst_shore_err
-    );
+    // the original Fortran reaches 0.13 % at one period at 50 m; the bed summed as it does,
+    // 4.7e-4 (2026-12-25); read from its formula, 1.4e-5
+    for (r, l1, worst, speed, centre, shore) in [
+        (&base, 2.0e-5, 2.5e-5, 5e-4, 0.05, 25.0),
+        (&summed, 1.0e-3, 1.2e-3, 0.005, 1.0, 50.0),
+    ] {
+        assert!(r.l1_end < l1, "L1 at one period {:.4e}", r.l1_end);
+        assert!(
+            r.worst_l1 < worst,
+            "worst L1 over the period {:.4e}",
+            r.worst_l1
+        );
+        assert!(
+            r.worst_speed_err < speed,
+            "mean velocity off by {}",
+            r.worst_speed_err
+        );
+        assert!(
+            r.worst_centre_err < centre,
+            "wet-disc centre off by {} m",
+            r.worst_centre_err
+        );
+        assert!(
+            r.worst_shore_err < shore,
+            "shoreline radius off by {} m (spacing 50 m)",
+            r.worst_shore_err
+        );
+    }
     assert!(
         base.l1_end < 0.7 * coarse.l1_end,
         "error must shrink: {:.4e} → {:.4e}",
@@ -158,10 +173,57 @@ fn tier2_thacker_full_period_depth_velocity_and_shoreline() {
     );
 }
 
-// Bounds of the coarse tier-1 run, about 1.25× what it measures (2026-12-17: rel L1 3.18e-3 at
-// one period, worst 3.46e-3, mean velocity within 1.0 mm/s, centre within 0.10 m, shoreline
-// within 62.9 m).
-const COARSE_L1_END: f64 = 4.0e-3;
-const COARSE_WORST_L1: f64 = 4.3e-3;
-const COARSE_SPEED: f64 = 0.003;
-const COARSE_CENTRE: f64 = 0.5;
+// Bounds of the coarse tier-1 run, about 1.3× what it measures with the bed read from its
+// formula (2026-12-25: rel L1 3.27e-5 at one period, worst 3.69e-5, mean velocity within
+// 0.7 mm/s, centre within 0.06 m, shoreline within 35.6 m; summed from the bottom particles,
+// 2026-12-17: 3.18e-3, 3.46e-3, 1.0 mm/s, 0.10 m, 62.9 m).
+const COARSE_L1_END: f64 = 4.5e-5;
+const COARSE_WORST_L1: f64 = 5.0e-5;
+const COARSE_SPEED: f64 = 0.001;
+const COARSE_CENTRE: f64 = 0.1;
+const COARSE_SHORE: f64 = 45.0;
+
+/// The paraboloid read from its formula is the bed the bottom particles describe: the
+/// bottom particles' Shepard sums read the same slope, and the same elevation less the
+/// kernel's smoothing of a constant curvature (an offset of a few millimetres, nearly
+/// uniform). A wrong centre, radius or height in the formula would show here. (The sums'
+/// curvature is not compared: on this bed, `h_b = 1.2 Δb`, it is off by ten times the
+/// formula's 2.2e-6 1/m.)
+#[test]
+fn thacker_bed_formula_matches_the_bottom_particles() {
+    let bed_of = |exact: bool| {
+        let mut s = scene("thacker-2d");
+        s.numerics.exact_bed = Some(exact);
+        let run = build2(&s);
+        assert_eq!(run.solver.params().exact_bed.is_some(), exact);
+        let f = &run.state.fluid;
+        (f.bed.clone(), f.bed_grad.clone(), f.bed_hess.clone())
+    };
+    let (b_sum, g_sum, h_sum) = bed_of(false);
+    let (b_exact, g_exact, h_exact) = bed_of(true);
+    let offsets: Vec<f64> = b_sum.iter().zip(&b_exact).map(|(s, e)| s - e).collect();
+    let (lo, hi) = offsets
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), o| {
+            (l.min(*o), h.max(*o))
+        });
+    let slope = g_sum
+        .iter()
+        .zip(&g_exact)
+        .map(|(s, e)| (s - e).norm())
+        .fold(0.0, f64::max);
+    let curvature = h_sum
+        .iter()
+        .zip(&h_exact)
+        .map(|(s, e)| (s - e).abs().max())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "Thacker bed, sums − formula: elevation {lo:.3e} … {hi:.3e} m, slope ≤ {slope:.2e}, \
+         curvature ≤ {curvature:.2e} 1/m (formula: slope ≤ {:.2e}, curvature {:.2e})",
+        g_exact.iter().map(|g| g.norm()).fold(0.0, f64::max),
+        h_exact[0][(0, 0)]
+    );
+    // measured 2026-12-25: 2.21e-3 … 2.96e-3 m, slope within 7.4e-7 (of up to 1e-2)
+    assert!(lo > 1e-3 && hi < 4e-3, "offset {lo} … {hi} m");
+    assert!(slope < 1e-5, "slope off by {slope}");
+}

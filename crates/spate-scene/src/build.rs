@@ -5,7 +5,7 @@ use crate::format::*;
 use spate_sph::kernel::w;
 use spate_sph::open::{Buffer, Flow, OpenBoundaries, OpenBoundary};
 use spate_sph::{
-    bed_elevation_at, BedBalance, BottomParticles, Fluid, MassLedger, Params, Solver,
+    bed_elevation_at, BedBalance, BottomParticles, ExactBed, Fluid, MassLedger, Params, Solver,
     Stabilisation, State, Vector, WallShape, Walls,
 };
 use std::path::Path;
@@ -257,6 +257,12 @@ pub fn params(scene: &Scene, h0_max: f64) -> Params {
             None => BedBalance::SurfaceGradient,
         },
         bed_lattice: n.bed_lattice.unwrap_or(true),
+        exact_bed: match n.exact_bed {
+            Some(true) => exact_bed(&scene.bed),
+            Some(false) => None,
+            // omitted: the formula only where it is smooth (see `kinked`)
+            None => exact_bed(&scene.bed).filter(|_| !kinked(scene)),
+        },
         film_absorption: n.film_absorption.unwrap_or(true),
         wall_shapes: scene
             .walls
@@ -658,6 +664,71 @@ fn bottom<const D: usize>(
         return Ok((None, None));
     }
     Ok((Some(b), raster))
+}
+
+/// Whether the scene's bed formula has a kink inside the domain (a plane slope's foot, a
+/// parabola's edges): there its slope jumps and its curvature is concentrated on a point,
+/// which no pointwise Hessian gives, while the scheme's bed-following term (SCHEME.md §5.3)
+/// weighs the curvature by `|v|²`. The bottom particles' sums spread a kink's curvature over
+/// `2 h_b` with the right integral; read pointwise, the supercritical hump's crest came out
+/// 2.9 % shallow instead of 0.24 % (2026-12-25). Such beds keep the sums unless the scene
+/// asks for the formula.
+fn kinked(scene: &Scene) -> bool {
+    let inside = |x: f64| x > scene.domain.min[0] && x < scene.domain.max[0];
+    match &scene.bed {
+        Bed::PlaneSlope {
+            flat_until,
+            slope_degrees,
+            ..
+        } => *slope_degrees != 0.0 && inside(*flat_until),
+        Bed::Parabolic { x0, a, h0, .. } => *h0 != 0.0 && (inside(x0 - a) || inside(x0 + a)),
+        _ => false,
+    }
+}
+
+/// The formula of a bed given by one (`None` for a flat bed or a bed from data).
+fn exact_bed(bed: &Bed) -> Option<ExactBed> {
+    match bed {
+        Bed::PlaneSlope {
+            flat_until,
+            elevation,
+            slope_degrees,
+            manning,
+            ..
+        } => Some(ExactBed::PlaneSlope {
+            flat_until: *flat_until,
+            elevation: *elevation,
+            tan: slope_degrees.to_radians().tan(),
+            manning: *manning,
+        }),
+        Bed::Parabolic {
+            x0,
+            y0,
+            a,
+            h0,
+            manning,
+            ..
+        } => Some(ExactBed::Parabola {
+            x0: *x0,
+            y0: *y0,
+            a: *a,
+            h0: *h0,
+            manning: *manning,
+        }),
+        Bed::Paraboloid {
+            center,
+            a,
+            h0,
+            manning,
+            ..
+        } => Some(ExactBed::Paraboloid {
+            center: center.clone(),
+            a: *a,
+            h0: *h0,
+            manning: *manning,
+        }),
+        Bed::Flat { .. } | Bed::Blocks { .. } | Bed::File { .. } | Bed::Raster { .. } => None,
+    }
 }
 
 fn flat_elevation(scene: &Scene) -> f64 {

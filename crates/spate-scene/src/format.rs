@@ -123,6 +123,16 @@ pub struct Numerics {
     /// written when omitted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bed_lattice: Option<bool>,
+    /// How a bed given by a formula (`plane_slope`, `parabolic`, `paraboloid`) is read under
+    /// the fluid: `true` evaluates the formula at each fluid particle (exact elevation, slope
+    /// and curvature, no sum over the bottom particles); `false` sums the bottom particles,
+    /// as SWE-SPHysics does. Omitted: the formula where it is smooth over the domain (the
+    /// paraboloid), the sums where it has a kink inside the domain (a plane slope's foot, a
+    /// parabola's edges: a kink's curvature sits on a point, which only the sums spread).
+    /// Only for those beds: a bed from data (`file`, `blocks`, `raster`) has no formula, and
+    /// `true` there is an error. Not written when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exact_bed: Option<bool>,
     /// What happens to a film particle overrun by deeper water (a shoreline particle of the
     /// still-water lattice, a fraction of a millimetre deep, under a wave running up): `true`
     /// (omitted) adds it to its nearest neighbour once its predicted `h` falls below a quarter

@@ -205,6 +205,26 @@ pub fn validate(s: &Scene) -> Vec<Problem> {
                 .enumerate()
                 .all(|(d, x)| *x >= s.domain.min[d] - 1e-9 && *x <= s.domain.max[d] + 1e-9)
     };
+    if s.numerics.exact_bed == Some(true)
+        && matches!(
+            s.bed,
+            Bed::File { .. } | Bed::Blocks { .. } | Bed::Raster { .. }
+        )
+    {
+        let kind = match s.bed {
+            Bed::File { .. } => "file",
+            Bed::Blocks { .. } => "blocks",
+            _ => "raster",
+        };
+        c.fail(
+            "numerics.exact_bed",
+            true,
+            &format!(
+                "needs a bed given by a formula (plane_slope, parabolic, paraboloid); this \
+                 scene's bed is of type \"{kind}\": omit the field or set it to false"
+            ),
+        );
+    }
     match &s.bed {
         Bed::Flat { elevation, manning } => {
             c.finite("bed.elevation", *elevation);

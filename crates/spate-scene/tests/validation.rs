@@ -209,6 +209,50 @@ fn bed_balance_is_validated() {
 }
 
 #[test]
+fn exact_bed_is_for_formula_beds_and_defaults_to_smooth_ones() {
+    // a bed from data has no formula: asking for it names the field, the value and the bed
+    let msg = problems(&with(|v| {
+        v["bed"] = serde_json::json!({ "type": "file", "path": "bed.txt" });
+        v["numerics"]["exact_bed"] = true.into();
+    }));
+    assert!(
+        msg.contains("`numerics.exact_bed` = true") && msg.contains("\"file\""),
+        "{msg}"
+    );
+    // the kinked parabola (edges inside the domain) keeps the sums unless asked
+    let hump = |exact: Option<bool>| {
+        let text = with(|v| {
+            v["bed"] = serde_json::json!({ "type": "parabolic", "spacing": 1.0, "x0": 50.0,
+                                           "y0": 0.2, "a": 20.0, "h0": -0.2 });
+            if let Some(e) = exact {
+                v["numerics"]["exact_bed"] = e.into();
+            }
+        });
+        let s = Scene::from_json(&text, Path::new("scene.json")).unwrap();
+        spate_scene::params(&s, 1.0).exact_bed
+    };
+    assert_eq!(hump(None), None);
+    assert_eq!(hump(Some(false)), None);
+    assert_eq!(
+        hump(Some(true)),
+        Some(spate_sph::ExactBed::Parabola {
+            x0: 50.0,
+            y0: 0.2,
+            a: 20.0,
+            h0: -0.2,
+            manning: 0.0
+        })
+    );
+    // a parabola whose edges lie outside the domain is smooth there: the formula by default
+    let text = with(|v| {
+        v["bed"] = serde_json::json!({ "type": "parabolic", "spacing": 1.0, "x0": 50.0,
+                                       "y0": 0.2, "a": 200.0, "h0": -0.2 });
+    });
+    let s = Scene::from_json(&text, Path::new("scene.json")).unwrap();
+    assert!(spate_scene::params(&s, 1.0).exact_bed.is_some());
+}
+
+#[test]
 fn refinement_section_is_validated_with_field_paths() {
     let msg = problems(&with(|v| {
         v["refinement"] = serde_json::json!({

@@ -16,6 +16,7 @@
 pub mod absorb;
 pub mod balance;
 mod bed;
+pub mod exact_bed;
 pub mod kernel;
 pub mod model;
 pub mod neighbours;
@@ -35,6 +36,7 @@ pub mod walls;
 /// reductions across particles are min/max with index tie-breaks and integer counts.
 pub const PAR_GRAIN: usize = 256;
 
+pub use exact_bed::ExactBed;
 pub use model::ModelChoice;
 pub use open::{Flow, OpenBoundaries, OpenBoundary};
 pub use params::{BedBalance, Params, Stabilisation};

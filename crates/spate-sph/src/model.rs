@@ -119,6 +119,9 @@ pub struct ModelChoice {
     /// The bed read from a lattice of precomputed sums where it is accurate (only with a bed;
     /// see [`crate::Params::bed_lattice`]).
     pub bed_lattice: bool,
+    /// The bed read from its formula at each fluid particle (only with a bed; see
+    /// [`crate::Params::exact_bed`]).
+    pub exact_bed: bool,
     /// 2-D splitting that turns each hexagon away from the particles around it
     /// ([`crate::refine::SplitOrientation::Spread`]).
     pub split_spread: bool,
@@ -145,8 +148,11 @@ impl ModelChoice {
         // `/spread=1` only for the spread hexagons, so a checkpoint of a refined run of an
         // earlier version (hexagons turned to the flow) is resumed with them
         let spread = if self.split_spread { "/spread=1" } else { "" };
+        // `/exact=1` only for a bed read from its formula, so a checkpoint of the summed bed
+        // (all earlier versions) is resumed with the sums
+        let exact = if self.exact_bed { "/exact=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}{spread}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}{spread}{exact}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

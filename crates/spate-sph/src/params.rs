@@ -81,6 +81,10 @@ pub struct Params {
     /// step; `false`: always the direct sums, as SWE-SPHysics does.
     #[serde(default = "yes")]
     pub bed_lattice: bool,
+    /// The bed's formula, evaluated at every fluid particle instead of the bottom particles'
+    /// sums (see `exact_bed.rs`); `None`: the sums (a bed from data, or as SWE-SPHysics).
+    #[serde(default)]
+    pub exact_bed: Option<crate::exact_bed::ExactBed>,
     /// Absorb film particles overrun by deeper water into a neighbour (see `absorb.rs`);
     /// `false`: keep them, as SWE-SPHysics does.
     #[serde(default = "yes")]

@@ -266,6 +266,7 @@ impl<const D: usize> Solver<D> {
                 && params.stabilisation != Stabilisation::TwoShockRiemann
                 && params.bed_balance == crate::params::BedBalance::SurfaceGradient,
             bed_lattice: state.bottom.is_some() && params.bed_lattice,
+            exact_bed: state.bottom.is_some() && params.exact_bed.is_some(),
             split_spread: D == 2
                 && params
                     .refinement
@@ -283,7 +284,10 @@ impl<const D: usize> Solver<D> {
         let bed = state
             .bottom
             .as_ref()
-            .map(|b| crate::bed::BedSampler::new(b, params.bed_lattice));
+            // a bed read from its formula never reads the lattice: not built
+            .map(|b| {
+                crate::bed::BedSampler::new(b, params.bed_lattice && params.exact_bed.is_none())
+            });
         Solver {
             params,
             model,
@@ -520,9 +524,9 @@ fn init_impl<const D: usize>(
         // directly; the run may read the bed otherwise (from the lattice, and in the balanced
         // form at the fluid's scale). Keep the scene's surface: d + b is the same before and
         // after, so a lake at rest starts flat.
-        interpolate_bed(sc, st, false, true);
+        interpolate_bed(sc, st, false, true, None);
         let own = st.fluid.bed.clone();
-        interpolate_bed(sc, st, model.balanced, false);
+        interpolate_bed(sc, st, model.balanced, false, p.exact_bed.as_ref());
         let rw = p.rho_w;
         let f = &mut st.fluid;
         for ((rho, b), b_own) in f.rho.iter_mut().zip(&f.bed).zip(&own) {
@@ -975,7 +979,7 @@ fn step_impl<const D: usize>(
     }
     if model.bed {
         obs.enter(Stage::Bed);
-        let lost = interpolate_bed(sc, st, model.balanced, false);
+        let lost = interpolate_bed(sc, st, model.balanced, false, p.exact_bed.as_ref());
         obs.enter(Stage::Integrate);
         if !lost.is_empty() {
             let mut keep = vec![true; st.fluid.len()];
@@ -1707,16 +1711,32 @@ pub(crate) fn correction<const D: usize>(m: &Matrix<D>) -> Option<Matrix<D>> {
 ///
 /// With `fluid_scale` (the balanced form) each particle reads the bed through kernels at least
 /// its own `h0` wide ([`crate::bed::BedSampler::sample`]); with `direct`, every particle sums
-/// the bottom particles (no lattice).
+/// the bottom particles (no lattice). With `formula`, the bed's formula at every particle
+/// instead of any sum ([`crate::exact_bed`]).
 fn interpolate_bed<const D: usize>(
     sc: &mut Scratch<D>,
     st: &mut State<D>,
     fluid_scale: bool,
     direct: bool,
+    formula: Option<&crate::exact_bed::ExactBed>,
 ) -> Vec<usize> {
     let (Some(_), Some(bed)) = (st.bottom.as_ref(), sc.bed.as_mut()) else {
         return Vec::new();
     };
+    if let Some(formula) = formula {
+        // the formula reaches everywhere: no particle loses its bed
+        let fl = &mut st.fluid;
+        let samples: Vec<_> =
+            fl.x.par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|x| formula.sample(x))
+                .collect();
+        fl.bed = samples.iter().map(|s| s.elevation).collect();
+        fl.manning = samples.iter().map(|s| s.manning).collect();
+        fl.bed_grad = samples.iter().map(|s| s.gradient).collect();
+        fl.bed_hess = samples.iter().map(|s| s.hessian).collect();
+        return Vec::new();
+    }
     let widths = fluid_scale.then_some(st.fluid.h0.as_slice());
     let res = bed.sample(&st.fluid.x, widths, direct);
     let mut lost = Vec::new();

@@ -167,6 +167,7 @@ mod tests {
             domain_max: vec![125.0],
             bed_balance: Default::default(),
             bed_lattice: true,
+            exact_bed: None,
             film_absorption: true,
             wall_shapes: Vec::new(),
             refinement: None,

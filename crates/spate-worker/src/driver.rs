@@ -444,8 +444,8 @@ impl<'a, const D: usize> Driver<'a, D> {
     fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
         let mut tag = fresh.solver.model().tag(D);
         // Checkpoints of earlier versions ran without the features introduced since, each
-        // of which adds a suffix to the model tag: the spread split hexagons (`/spread=1`,
-        // newest), the bed lattice (`/lattice=1`) and the balanced bed form (`/wb=1`,
+        // of which adds a suffix to the model tag: the bed read from its formula (`/exact=1`,
+        // newest), the spread split hexagons (`/spread=1`), the bed lattice (`/lattice=1`) and the balanced bed form (`/wb=1`,
         // oldest). A scene that omits a feature's field resumes such a checkpoint with what it
         // ran (the same bits as the run that wrote it), not with the newer default. A field
         // the scene sets explicitly rules out the versions before it (they refused it).
@@ -466,7 +466,14 @@ impl<'a, const D: usize> Driver<'a, D> {
                 .and_then(|r| r.split.as_ref())
                 .is_some_and(|sp| sp.orientation.is_none());
             type Apply = fn(&mut Scene);
-            let levels: [(&str, bool, Apply, &str, &str); 3] = [
+            let levels: [(&str, bool, Apply, &str, &str); 4] = [
+                (
+                    "/exact=1",
+                    n.exact_bed.is_none(),
+                    |s| s.numerics.exact_bed = Some(false),
+                    "the bed read from its formula",
+                    "the bed summed from the bottom particles",
+                ),
                 (
                     "/spread=1",
                     orientation_omitted,

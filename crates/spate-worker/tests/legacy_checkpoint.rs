@@ -210,6 +210,80 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
     );
 }
 
+/// A checkpoint of the version before the bed read from its formula (Thacker's paraboloid
+/// summed from the bottom particles: model tag without `/exact=1`) of a scene that omits
+/// `numerics.exact_bed` resumes with the sums and ends where that version's uninterrupted
+/// run ends, not where this version's run of the scene ends.
+#[test]
+fn a_checkpoint_written_before_the_exact_bed_resumes_with_the_summed_bed() {
+    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
+    let tmp = tempfile::tempdir().expect("tempdir");
+    // Thacker's basin at 200 m (about 700 particles), for 400 s
+    let mut json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs/thacker-2d.json"),
+        )
+        .expect("read scene"),
+    )
+    .expect("scene json");
+    json["fluid"][0]["spacing"] = serde_json::json!(200.0);
+    json["bed"]["spacing"] = serde_json::json!(200.0);
+    json["time"] = serde_json::json!({ "end": 400.0, "output_interval": 200.0 });
+    json["output"] = serde_json::json!({ "csv": false });
+    let path = tmp.path().join("scene.json");
+    std::fs::write(&path, json.to_string()).expect("write scene");
+    let scene = spate_scene::Scene::from_path(&path).expect("scene");
+    let mut old = scene.clone();
+    old.numerics.exact_bed = Some(false);
+    let build = |s: &spate_scene::Scene| match s.build(tmp.path()).expect("build") {
+        spate_scene::Simulation::D2(r) => r,
+        spate_scene::Simulation::D1(_) => panic!("the scene is 2-D"),
+    };
+    let (now_tag, old_tag) = (
+        build(&scene).solver.model().tag(2),
+        build(&old).solver.model().tag(2),
+    );
+    assert_eq!(now_tag, format!("{old_tag}/exact=1"));
+    let run_to_end = |run: &mut spate_scene::Run<2>| loop {
+        if run.solver.step(&mut run.state).expect("step").finished {
+            break;
+        }
+    };
+    let mut exact = build(&scene);
+    run_to_end(&mut exact);
+
+    let hash = spate_scene::scene_hash(&scene, tmp.path()).expect("hash");
+    let mut run = build(&old);
+    while run.state.step < 10 {
+        run.solver.step(&mut run.state).expect("step");
+    }
+    let dir = tmp.path().join("run");
+    let meta = CheckpointMeta {
+        solver_version: "0.12.0".into(),
+        scene_hash: hash,
+        model_tag: old_tag.clone(),
+        step: run.state.step,
+        time: run.state.time,
+    };
+    CheckpointStore::new(dir.join("checkpoints"), 3)
+        .save(&meta, &run.state)
+        .expect("save");
+    run_to_end(&mut run);
+    assert!(
+        run.state != exact.state,
+        "the two beds gave the same run: the test would prove nothing"
+    );
+
+    resume_and_compare(
+        &path,
+        &dir,
+        hash,
+        old_tag,
+        &run.state,
+        "before the bed read from its formula",
+    );
+}
+
 /// Resume the newest checkpoint in `dir` with the worker binary (one thread) and check that
 /// it warned with `warning` and ended exactly at `want`, the older version's own end state.
 fn resume_and_compare<const D: usize>(

@@ -248,6 +248,7 @@ impl<'a> Ctx<'a> {
                 // hand-written scenes of jobs/; "reference" would reproduce the Fortran's terms
                 bed_balance: None,
                 bed_lattice: None,
+                exact_bed: None,
                 film_absorption: None,
             },
             time: TimeControl {

@@ -520,6 +520,141 @@ impl NeighbourLists {
             .all(|((h, reach), d)| h + 0.5 * (d + dmax) <= *reach)
     }
 
+    /// Bring the lists up to date for the particles now at `x` with smoothing lengths `h`,
+    /// rebuilding only the rows that need it; afterwards [`Self::valid_for`] holds. Returns
+    /// the number of rows rebuilt (`n` for a whole new build).
+    ///
+    /// Each particle keeps its own anchor (where its row was built) and reach, and a pair is
+    /// missing from the lists only if `|a_i − a_j| ≥ 2·max(reach_i, reach_j)`: this is what
+    /// [`Self::valid_for`]'s proof needs (`r_now ≥ |a_i − a_j| − d_i − d_j`), whether the
+    /// anchors are of one build or of several. With `τ = (margin − 1)·min h`, the rows of
+    /// the particles that moved more than `τ` from their anchor, or whose `h` no longer
+    /// satisfies `h + (d + τ)/2 ≤ reach`, are rebuilt at the present position with reach
+    /// `margin·h`, against every other particle's anchor and reach; each such particle is
+    /// also added to the kept rows of its new neighbours. Every displacement is then at most
+    /// `τ`, so the test holds for the kept rows by their choice, and for the rebuilt ones
+    /// because `h + τ/2 ≤ margin·h`. Rows stay sorted and supersets of what a fresh build
+    /// holds, so the sums over them are the same bits (every sum tests the exact support).
+    /// When more than half the rows would be rebuilt, everything is.
+    pub fn refresh<const D: usize>(&mut self, x: &[Vector<D>], h: &[f64], margin: f64) -> usize {
+        let n = x.len();
+        let full = |l: &mut Self| {
+            let reach: Vec<f64> = h
+                .par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|h| h * margin)
+                .collect();
+            *l = NeighbourLists::build(x, &reach);
+            n
+        };
+        if n == 0 || n != self.len() || h.len() != n || self.anchor.len() != D * n {
+            return full(self);
+        }
+        let anchor_of = |a: &[f64], k: usize| Vector::<D>::from_column_slice(&a[k * D..k * D + D]);
+        let moved: Vec<f64> = x
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .enumerate()
+            .map(|(k, p)| (p - anchor_of(&self.anchor, k)).norm())
+            .collect();
+        let h_min = h
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .cloned()
+            .reduce(|| f64::INFINITY, f64::min);
+        let tau = (margin - 1.0) * h_min;
+        let reach = &self.reach;
+        let stale: Vec<u32> = (0..n as u32)
+            .into_par_iter()
+            .with_min_len(PAR_GRAIN)
+            .filter(|&k| {
+                let k = k as usize;
+                !(moved[k] <= tau && h[k] + 0.5 * (moved[k] + tau) <= reach[k])
+            })
+            .collect();
+        if stale.is_empty() {
+            return 0;
+        }
+        if 2 * stale.len() > n {
+            return full(self);
+        }
+        for &b in &stale {
+            let b = b as usize;
+            self.anchor[b * D..b * D + D].copy_from_slice(x[b].as_slice());
+            self.reach[b] = margin * h[b];
+        }
+        let anchors: Vec<Vector<D>> = (0..n)
+            .into_par_iter()
+            .with_min_len(PAR_GRAIN)
+            .map(|k| anchor_of(&self.anchor, k))
+            .collect();
+        let levels = Levels::new(&anchors, &self.reach);
+        let rows: Vec<Vec<u32>> = stale
+            .par_iter()
+            .map(|&b| {
+                let mut row = Vec::new();
+                levels.for_each_pair(b as usize, &anchors, &self.reach, |j| row.push(j));
+                row.sort_unstable();
+                row.dedup();
+                row
+            })
+            .collect();
+        let mut rebuilt: Vec<Option<u32>> = vec![None; n];
+        for (r, &b) in stale.iter().enumerate() {
+            rebuilt[b as usize] = Some(r as u32);
+        }
+        // (kept row, stale particle to add to it), sorted by row, then by particle
+        let mut added: Vec<(u32, u32)> = stale
+            .iter()
+            .zip(&rows)
+            .flat_map(|(&b, row)| {
+                row.iter()
+                    .filter(|&&j| rebuilt[j as usize].is_none())
+                    .map(move |&j| (j, b))
+            })
+            .collect();
+        added.sort_unstable();
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0u32);
+        let mut indices = Vec::with_capacity(self.indices.len() + added.len());
+        let mut next = 0;
+        for (k, row) in rebuilt.iter().enumerate() {
+            match *row {
+                Some(r) => indices.extend_from_slice(&rows[r as usize]),
+                None => {
+                    let old = self.of(k);
+                    let end = next
+                        + added[next..]
+                            .iter()
+                            .take_while(|(row, _)| *row as usize == k)
+                            .count();
+                    let mut new = added[next..end].iter().map(|&(_, b)| b).peekable();
+                    // merge two sorted runs, once each
+                    for &j in old {
+                        while let Some(&b) = new.peek() {
+                            if b < j {
+                                indices.push(b);
+                                new.next();
+                            } else {
+                                if b == j {
+                                    new.next();
+                                }
+                                break;
+                            }
+                        }
+                        indices.push(j);
+                    }
+                    indices.extend(new);
+                    next = end;
+                }
+            }
+            offsets.push(indices.len() as u32);
+        }
+        self.offsets = offsets;
+        self.indices = indices;
+        stale.len()
+    }
+
     /// Whether particle `i`'s row still holds every pair it needs with smoothing length `h`
     /// *when no particle has moved since the build*: `h ≤ reach_i`, which is
     /// [`Self::valid_for`]'s test for that particle with zero displacements. For loops that
@@ -657,6 +792,66 @@ mod tests {
         assert!(
             accepted_beyond_global > 0,
             "the per-particle test accepted nothing more"
+        );
+    }
+
+    /// Lists refreshed again and again as particles drift (a fast stream through a slow
+    /// lattice, `h` changing) stay valid, hold every pair within `2·max(h_i, h_j)`, keep
+    /// their rows sorted and duplicate-free, and rebuild only part of the rows.
+    #[test]
+    fn refreshed_lists_hold_every_pair_and_rebuild_only_stale_rows() {
+        let mut x = Vec::new();
+        for i in 0..40 {
+            for j in 0..30 {
+                x.push(Vector::<2>::new(i as f64 * 0.1, j as f64 * 0.1));
+            }
+        }
+        let n = x.len();
+        let mut h = vec![0.12; n];
+        let margin = 1.25;
+        let reach: Vec<f64> = h.iter().map(|h| h * margin).collect();
+        let mut lists = NeighbourLists::build(&x, &reach);
+        let mut seed = 11u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut partial, mut rows_rebuilt) = (0, 0);
+        for step in 0..60 {
+            for (k, p) in x.iter_mut().enumerate() {
+                // rows 0..5 of the lattice stream fast along x, the rest creep
+                let speed = if k % 30 < 5 { 0.02 } else { 0.002 };
+                *p += Vector::<2>::new(speed + 0.2 * speed * rnd(), 0.2 * speed * rnd());
+                h[k] *= 1.0 + 0.01 * rnd();
+            }
+            if lists.valid_for(&x, &h) {
+                continue;
+            }
+            let rebuilt = lists.refresh(&x, &h, margin);
+            if rebuilt < n {
+                partial += 1;
+                rows_rebuilt += rebuilt;
+            }
+            assert!(
+                lists.valid_for(&x, &h),
+                "step {step}: not valid after refresh"
+            );
+            for i in 0..n {
+                let row = lists.of(i);
+                assert!(row.windows(2).all(|w| w[0] < w[1]), "step {step}: row {i}");
+                for j in 0..n {
+                    if i != j && (x[i] - x[j]).norm() < 2.0 * h[i].max(h[j]) {
+                        assert!(row.contains(&(j as u32)), "step {step}: {i}-{j} missing");
+                    }
+                }
+            }
+        }
+        assert!(partial > 10, "{partial} partial refreshes");
+        assert!(
+            rows_rebuilt < partial * n / 3,
+            "{rows_rebuilt} rows in {partial} refreshes of {n}"
         );
     }
 }

@@ -844,20 +844,7 @@ fn step_impl<const D: usize>(
 
     // ---- 2. accelerations and continuity rate at level n -----------------------------
     obs.enter(Stage::Neighbours);
-    if !sc
-        .lists
-        .as_ref()
-        .is_some_and(|l| l.valid_for(&st.fluid.x, &st.fluid.h))
-    {
-        let reach: Vec<f64> = st
-            .fluid
-            .h
-            .par_iter()
-            .with_min_len(PAR_GRAIN)
-            .map(|h| h * REACH_MARGIN)
-            .collect();
-        sc.lists = Some(NeighbourLists::build(&st.fluid.x, &reach));
-    }
+    refresh_lists(&mut sc.lists, &st.fluid.x, &st.fluid.h);
     obs.enter(Stage::Momentum);
     let lists = sc.lists.as_ref().expect("lists were just built");
     let rates = (loops.momentum)(sc, p, model, st, lists);
@@ -1405,16 +1392,10 @@ fn density_solve<const D: usize>(
     // Lists from the previous step are reused while still valid (Verlet-style); results do
     // not depend on it, since every sum tests the exact kernel support.
     obs.enter(Stage::Neighbours);
-    let mut reused = sc.lists.take().filter(|l| l.valid_for(&f.x, &h_start));
+    refresh_lists(&mut sc.lists, &f.x, &h_start);
+    let mut reused = sc.lists.take();
     if !nr {
-        let lists = reused.unwrap_or_else(|| {
-            let reach: Vec<f64> = h_start
-                .par_iter()
-                .with_min_len(PAR_GRAIN)
-                .map(|h| h * REACH_MARGIN)
-                .collect();
-            NeighbourLists::build(&f.x, &reach)
-        });
+        let lists = reused.expect("lists were just refreshed");
         obs.enter(Stage::Density);
         sc.lists = Some(lists);
         st.fluid.rho.copy_from_slice(rho_start);
@@ -1548,6 +1529,27 @@ fn density_solve<const D: usize>(
             .for_each(|(r, h)| {
                 *r = r.max(h * REACH_MARGIN);
             });
+    }
+}
+
+/// Lists valid for particles at `x` with smoothing lengths `h`: the previous ones as they
+/// are while still valid (Verlet-style), else with the stale rows rebuilt
+/// ([`NeighbourLists::refresh`]), or built anew when there are none. The results do not
+/// depend on which: every sum tests the exact kernel support over sorted rows.
+fn refresh_lists<const D: usize>(lists: &mut Option<NeighbourLists>, x: &[Vector<D>], h: &[f64]) {
+    match lists {
+        Some(l) if l.valid_for(x, h) => {}
+        Some(l) => {
+            l.refresh(x, h, REACH_MARGIN);
+        }
+        None => {
+            let reach: Vec<f64> = h
+                .par_iter()
+                .with_min_len(PAR_GRAIN)
+                .map(|h| h * REACH_MARGIN)
+                .collect();
+            *lists = Some(NeighbourLists::build(x, &reach));
+        }
     }
 }
 

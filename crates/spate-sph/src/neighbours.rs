@@ -605,51 +605,80 @@ impl NeighbourLists {
         }
         // (kept row, stale particle to add to it), sorted by row, then by particle
         let mut added: Vec<(u32, u32)> = stale
-            .iter()
-            .zip(&rows)
-            .flat_map(|(&b, row)| {
+            .par_iter()
+            .zip(rows.par_iter())
+            .flat_map_iter(|(&b, row)| {
                 row.iter()
                     .filter(|&&j| rebuilt[j as usize].is_none())
                     .map(move |&j| (j, b))
             })
             .collect();
-        added.sort_unstable();
+        added.par_sort_unstable();
+        // the new rows, chunk by chunk as in `build` (the result does not depend on threads)
+        const CHUNK: usize = 512;
+        let old = &*self;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let mut counts = Vec::with_capacity(last - first);
+                let mut buf: Vec<u32> = Vec::new();
+                let mut next = added.partition_point(|&(row, _)| (row as usize) < first);
+                for (k, row) in rebuilt.iter().enumerate().take(last).skip(first) {
+                    let begin = buf.len();
+                    match *row {
+                        Some(r) => buf.extend_from_slice(&rows[r as usize]),
+                        None => {
+                            let end = next
+                                + added[next..]
+                                    .iter()
+                                    .take_while(|(row, _)| *row as usize == k)
+                                    .count();
+                            let mut new = added[next..end].iter().map(|&(_, b)| b).peekable();
+                            // merge two sorted runs, once each
+                            for &j in old.of(k) {
+                                while let Some(&b) = new.peek() {
+                                    if b < j {
+                                        buf.push(b);
+                                        new.next();
+                                    } else {
+                                        if b == j {
+                                            new.next();
+                                        }
+                                        break;
+                                    }
+                                }
+                                buf.push(j);
+                            }
+                            buf.extend(new);
+                            next = end;
+                        }
+                    }
+                    counts.push((buf.len() - begin) as u32);
+                }
+                (counts, buf)
+            })
+            .collect();
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0u32);
-        let mut indices = Vec::with_capacity(self.indices.len() + added.len());
-        let mut next = 0;
-        for (k, row) in rebuilt.iter().enumerate() {
-            match *row {
-                Some(r) => indices.extend_from_slice(&rows[r as usize]),
-                None => {
-                    let old = self.of(k);
-                    let end = next
-                        + added[next..]
-                            .iter()
-                            .take_while(|(row, _)| *row as usize == k)
-                            .count();
-                    let mut new = added[next..end].iter().map(|&(_, b)| b).peekable();
-                    // merge two sorted runs, once each
-                    for &j in old {
-                        while let Some(&b) = new.peek() {
-                            if b < j {
-                                indices.push(b);
-                                new.next();
-                            } else {
-                                if b == j {
-                                    new.next();
-                                }
-                                break;
-                            }
-                        }
-                        indices.push(j);
-                    }
-                    indices.extend(new);
-                    next = end;
-                }
+        let mut total = 0u32;
+        for (counts, _) in &chunks {
+            for c in counts {
+                total += c;
+                offsets.push(total);
             }
-            offsets.push(indices.len() as u32);
         }
+        let mut indices = vec![0u32; total as usize];
+        let mut parts: Vec<(&mut [u32], &[u32])> = Vec::with_capacity(chunks.len());
+        let mut rest = &mut indices[..];
+        for (_, buf) in &chunks {
+            let (head, tail) = rest.split_at_mut(buf.len());
+            parts.push((head, buf));
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(dst, src)| dst.copy_from_slice(src));
         self.offsets = offsets;
         self.indices = indices;
         stale.len()

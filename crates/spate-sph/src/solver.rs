@@ -179,6 +179,10 @@ struct Scratch<const D: usize> {
     open_grid: Option<CellGrid<D>>,
     /// What the initial mass balance of the well-balanced bed did (`None`: not run).
     mass_balance: Option<crate::balance::MassBalance>,
+    /// Per fluid particle at its present position, the largest wall-ghost search radius
+    /// (`2h`) known to find no wall particle, `-1` where one may be found (see
+    /// [`wall_quiet`]); empty without walls.
+    wall_quiet: Vec<f64>,
 }
 
 /// The solver of one run: its constants and the step chosen for its model.
@@ -298,6 +302,7 @@ impl<const D: usize> Solver<D> {
                 wall_grid,
                 open_grid: None,
                 mass_balance: None,
+                wall_quiet: Vec::new(),
             },
         }
     }
@@ -374,6 +379,37 @@ fn wall_parts<'a, const D: usize>(
     st: &'a State<D>,
 ) -> Option<(&'a crate::walls::Walls<D>, &'a CellGrid<D>)> {
     st.walls.as_ref().zip(sc.wall_grid.as_ref())
+}
+
+/// For each particle at `x` with smoothing length `h`: `2·REACH_MARGIN·h` if the wall grid
+/// has no wall particle in the cells within that radius, else `-1`. A wall-ghost query at
+/// the same position with a radius `2h'` up to that value scans a subset of those cells
+/// ([`CellGrid::for_each_candidate`]) and so finds nothing: skipping it gives the same
+/// bits. Most particles of a channel or a 1-D run are far from every wall, and the sweeps
+/// of a step query the walls several times at one position (the time-step limit and the
+/// momentum before the drift; every depth iteration and the gradients after it).
+fn wall_quiet<const D: usize>(grid: &CellGrid<D>, x: &[Vector<D>], h: &[f64]) -> Vec<f64> {
+    x.par_iter()
+        .with_min_len(PAR_GRAIN)
+        .zip(h.par_iter().with_min_len(PAR_GRAIN))
+        .map(|(xi, hi)| {
+            let radius = 2.0 * REACH_MARGIN * hi;
+            let mut any = false;
+            grid.for_each_candidate_range(xi, radius, |_| any = true);
+            if any {
+                -1.0
+            } else {
+                radius
+            }
+        })
+        .collect()
+}
+
+/// Whether particle `i`'s wall-ghost query with smoothing length `h` is known to find
+/// nothing (see [`wall_quiet`]).
+#[inline(always)]
+fn walls_quiet(quiet: &[f64], i: usize, h: f64) -> bool {
+    quiet.get(i).is_some_and(|&q| 2.0 * h <= q)
 }
 
 /// The open boundaries and their grid when the model has them (`None`: no buffer code runs).
@@ -737,15 +773,23 @@ fn step_impl<const D: usize>(
     };
     let (mut cfl_dt, mut limiter) = courant_dt(p, st, bed_h_min);
     let mut dt_limit = TimeStepLimit::Courant;
+    if let (Some(_), Some(grid)) = (st.walls.as_ref(), sc.wall_grid.as_ref()) {
+        // positions and h are those of the time step and the momentum sweep
+        sc.wall_quiet = wall_quiet(grid, &st.fluid.x, &st.fluid.h);
+    }
     if let Some((wl, grid)) = wall_parts(sc, st) {
         // wall limit 0.5·|r|²/|v·r| over the ghosts (SCHEME.md §14 item 2, corrected)
         let f = &st.fluid;
+        let quiet = &sc.wall_quiet;
         let refined = p.refinement.is_some();
         let (wdt, wi) = (0..f.len())
             .into_par_iter()
             .with_min_len(PAR_GRAIN)
             .map(|i| {
                 let mut lim = f64::INFINITY;
+                if walls_quiet(quiet, i, f.h[i]) {
+                    return (lim, i);
+                }
                 wl.for_each_ghost(
                     grid,
                     &f.x[i],
@@ -993,6 +1037,10 @@ fn step_impl<const D: usize>(
     if removed > 0 {
         sc.lists = None; // indices shifted
     }
+    if let (Some(_), Some(grid)) = (st.walls.as_ref(), sc.wall_grid.as_ref()) {
+        // positions final for the step: the depth solve and the gradients read these
+        sc.wall_quiet = wall_quiet(grid, &st.fluid.x, &st.fluid.h);
+    }
     obs.enter(Stage::Density);
     let (nr_max, nr_fail) = if nr && p.refinement.is_some() {
         // scatter form, Jacobi fixed point (SCHEME.md §3.6)
@@ -1090,6 +1138,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     let stab = S::from_choice(p.stabilisation);
     let f = &st.fluid;
     let walls = wall_parts(sc, st);
+    let quiet = &sc.wall_quiet;
     let open = open_parts(sc, st);
     let g = p.g;
     let rw = p.rho_w;
@@ -1210,7 +1259,7 @@ fn momentum_rates<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                 }
                 ar += aj.vol * (vi - vj).dot(&gi);
             }
-            if let Some((wl, grid)) = walls {
+            if let (Some((wl, grid)), false) = (walls, walls_quiet(quiet, i, hi)) {
                 let ci = (g * di).sqrt();
                 wl.for_each_ghost(
                     grid,
@@ -1408,6 +1457,7 @@ fn density_solve<const D: usize>(
         .map(|h| h * REACH_MARGIN)
         .collect();
     let walls = wall_parts(sc, st);
+    let quiet = &sc.wall_quiet;
     let open = open_parts(sc, st);
     loop {
         let lists = match reused.take() {
@@ -1447,7 +1497,7 @@ fn density_solve<const D: usize>(
                             alpha -= f.mass[j] * r * k.slope(r);
                         }
                     }
-                    if let Some((wl, grid)) = walls {
+                    if let (Some((wl, grid)), false) = (walls, walls_quiet(quiet, i, h)) {
                         wl.for_each_ghost(
                             grid,
                             &xi,
@@ -1564,6 +1614,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
     let f = &st.fluid;
     let rw = p.rho_w;
     let walls = wall_parts(sc, st);
+    let quiet = &sc.wall_quiet;
     let open = open_parts(sc, st);
     type Grads<const D: usize> = (Matrix<D>, Vector<D>);
     // each particle's volume once, not once per pair (the same division: the same bits)
@@ -1609,7 +1660,7 @@ fn finish_density<const D: usize, S: StabilisationTerm, const MUSCL: bool>(
                     }
                 }
             }
-            if let Some((wl, grid)) = walls {
+            if let (Some((wl, grid)), false) = (walls, walls_quiet(quiet, i, h)) {
                 wl.for_each_ghost(
                     grid,
                     &xi,
@@ -1884,4 +1935,60 @@ pub fn bed_elevation_at<const D: usize>(
             (s0 > 0.0).then(|| sb / s0)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::walls::Walls;
+
+    /// A particle called quiet finds no ghost at any `h` up to its quiet radius, a particle
+    /// next to the wall is never called quiet, and particles far off are (so the skip is
+    /// both exact and used).
+    #[test]
+    fn wall_quiet_particles_find_no_ghost_within_their_radius() {
+        let (dv, h) = (0.01, 0.024);
+        let mut w = Walls::<2>::default();
+        for k in 0..200 {
+            w.push(
+                Vector::<2>::new(f64::from(k) * dv, 0.0),
+                Vector::<2>::new(0.0, 1.0),
+                dv,
+            );
+        }
+        let grid = CellGrid::build(&w.x, 2.0 * h);
+        let x: Vec<Vector<2>> = (0..60)
+            .map(|k| Vector::<2>::new(0.05 + 0.03 * f64::from(k), 0.004 * f64::from(k)))
+            .collect();
+        let hs = vec![h; x.len()];
+        let quiet = wall_quiet(&grid, &x, &hs);
+        let v = Vector::<2>::new(0.1, -0.2);
+        let mut quiet_count = 0;
+        for (i, xi) in x.iter().enumerate() {
+            let ghosts_at = |hq: f64| {
+                let mut n = 0;
+                w.for_each_ghost(&grid, xi, &v, hq, h, 1.0, 1.2, |_, _, _| n += 1);
+                n
+            };
+            if quiet[i] > 0.0 {
+                quiet_count += 1;
+                for s in [0.5, 0.9, 1.0, 1.2, REACH_MARGIN] {
+                    assert!(walls_quiet(&quiet, i, s * h));
+                    assert_eq!(ghosts_at(s * h), 0, "particle {i} at {xi:?}, h {}", s * h);
+                }
+            } else if xi[1] < h {
+                // its mirror ghost, 2d behind it, is within its support
+                assert!(ghosts_at(h) > 0, "particle {i} at {xi:?} sees the wall");
+            }
+            if xi[1] < 2.0 * REACH_MARGIN * h {
+                assert!(
+                    quiet[i] < 0.0,
+                    "particle {i} at {xi:?} is within reach of the wall"
+                );
+            }
+        }
+        assert!(quiet_count > 10, "{quiet_count} quiet particles");
+        // an h beyond the quiet radius is never skipped
+        assert!(!walls_quiet(&quiet, 59, 1.01 * REACH_MARGIN * h));
+    }
 }

@@ -96,27 +96,7 @@ fn thacker_coarse_full_period_depth_velocity_and_shoreline() {
          mean-velocity error ≤ {:.4} m/s, wet-centre error ≤ {:.2} m, shoreline radius error ≤ {:.1} m",
         r.particles, r.l1_end, r.worst_l1, r.worst_speed_err, r.worst_centre_err, r.worst_shore_err
     );
-    assert!(
-        r.l1_end < COARSE_L1_END,
-        "L1 at one period {:.4e}",
-        r.l1_end
-    );
-    assert!(r.worst_l1 < COARSE_WORST_L1, "worst L1 {:.4e}", r.worst_l1);
-    assert!(
-        r.worst_speed_err < COARSE_SPEED,
-        "mean velocity off by {}",
-        r.worst_speed_err
-    );
-    assert!(
-        r.worst_centre_err < COARSE_CENTRE,
-        "wet-disc centre off by {} m",
-        r.worst_centre_err
-    );
-    assert!(
-        r.worst_shore_err < COARSE_SHORE,
-        "shoreline radius off by {} m (spacing 100 m)",
-        r.worst_shore_err
-    );
+    r.check(&COARSE, "100 m");
 }
 
 #[test]
@@ -139,32 +119,22 @@ fn tier2_thacker_full_period_depth_velocity_and_shoreline() {
     }
     // the original Fortran reaches 0.13 % at one period at 50 m; the bed summed as it does,
     // 4.7e-4 (2026-12-25); read from its formula, 1.4e-5
-    for (r, l1, worst, speed, centre, shore) in [
-        (&base, 2.0e-5, 2.5e-5, 5e-4, 0.05, 25.0),
-        (&summed, 1.0e-3, 1.2e-3, 0.005, 1.0, 50.0),
-    ] {
-        assert!(r.l1_end < l1, "L1 at one period {:.4e}", r.l1_end);
-        assert!(
-            r.worst_l1 < worst,
-            "worst L1 over the period {:.4e}",
-            r.worst_l1
-        );
-        assert!(
-            r.worst_speed_err < speed,
-            "mean velocity off by {}",
-            r.worst_speed_err
-        );
-        assert!(
-            r.worst_centre_err < centre,
-            "wet-disc centre off by {} m",
-            r.worst_centre_err
-        );
-        assert!(
-            r.worst_shore_err < shore,
-            "shoreline radius off by {} m (spacing 50 m)",
-            r.worst_shore_err
-        );
-    }
+    let formula = Bounds {
+        l1_end: 2.0e-5,
+        worst_l1: 2.5e-5,
+        speed: 5e-4,
+        centre: 0.05,
+        shore: 25.0,
+    };
+    let sums = Bounds {
+        l1_end: 1.0e-3,
+        worst_l1: 1.2e-3,
+        speed: 0.005,
+        centre: 1.0,
+        shore: 50.0,
+    };
+    base.check(&formula, "50 m");
+    summed.check(&sums, "50 m, bed summed");
     assert!(
         base.l1_end < 0.7 * coarse.l1_end,
         "error must shrink: {:.4e} → {:.4e}",
@@ -177,11 +147,56 @@ fn tier2_thacker_full_period_depth_velocity_and_shoreline() {
 // formula (2026-12-25: rel L1 3.27e-5 at one period, worst 3.69e-5, mean velocity within
 // 0.7 mm/s, centre within 0.06 m, shoreline within 35.6 m; summed from the bottom particles,
 // 2026-12-17: 3.18e-3, 3.46e-3, 1.0 mm/s, 0.10 m, 62.9 m).
-const COARSE_L1_END: f64 = 4.5e-5;
-const COARSE_WORST_L1: f64 = 5.0e-5;
-const COARSE_SPEED: f64 = 0.001;
-const COARSE_CENTRE: f64 = 0.1;
-const COARSE_SHORE: f64 = 45.0;
+const COARSE: Bounds = Bounds {
+    l1_end: 4.5e-5,
+    worst_l1: 5.0e-5,
+    speed: 0.001,
+    centre: 0.1,
+    shore: 45.0,
+};
+
+/// Upper bounds on a run's [`Result`] figures.
+struct Bounds {
+    l1_end: f64,
+    worst_l1: f64,
+    /// Mean velocity (m/s).
+    speed: f64,
+    /// Wet-disc centre (m).
+    centre: f64,
+    /// Shoreline radius (m).
+    shore: f64,
+}
+
+impl Result {
+    /// Assert every figure within `b` (`name`: the run, for the messages).
+    fn check(&self, b: &Bounds, name: &str) {
+        assert!(
+            self.l1_end < b.l1_end,
+            "{name}: L1 at one period {:.4e}",
+            self.l1_end
+        );
+        assert!(
+            self.worst_l1 < b.worst_l1,
+            "{name}: worst L1 over the period {:.4e}",
+            self.worst_l1
+        );
+        assert!(
+            self.worst_speed_err < b.speed,
+            "{name}: mean velocity off by {}",
+            self.worst_speed_err
+        );
+        assert!(
+            self.worst_centre_err < b.centre,
+            "{name}: wet-disc centre off by {} m",
+            self.worst_centre_err
+        );
+        assert!(
+            self.worst_shore_err < b.shore,
+            "{name}: shoreline radius off by {} m",
+            self.worst_shore_err
+        );
+    }
+}
 
 /// The paraboloid read from its formula is the bed the bottom particles describe: the
 /// bottom particles' Shepard sums read the same slope, and the same elevation less the

@@ -19,6 +19,11 @@ const MAX_LARGE: usize = 48;
 /// Upper bound on the number of cells relative to the number of particles.
 const MAX_CELLS_PER_PARTICLE: usize = 4;
 
+/// Rows built per work item by [`NeighbourLists::build`] and [`NeighbourLists::refresh`],
+/// each into one buffer (few allocations), concatenated in order by `concat_rows`.
+const ROW_CHUNK: usize = 512;
+const _: () = assert!(ROW_CHUNK >= PAR_GRAIN);
+
 /// A uniform grid of square cells over the particles' bounding box.
 pub struct CellGrid<const D: usize> {
     origin: Vector<D>,
@@ -370,6 +375,32 @@ impl<const D: usize> Levels<D> {
     }
 }
 
+/// Compressed rows from chunks of consecutive rows, each chunk its row lengths and their
+/// entries: the offsets, and the entries concatenated in chunk order (copied in parallel).
+fn concat_rows(n: usize, chunks: &[(Vec<u32>, Vec<u32>)]) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    let mut total = 0u32;
+    for (counts, _) in chunks {
+        for c in counts {
+            total += c;
+            offsets.push(total);
+        }
+    }
+    let mut indices = vec![0u32; total as usize];
+    let mut parts: Vec<(&mut [u32], &[u32])> = Vec::with_capacity(chunks.len());
+    let mut rest = &mut indices[..];
+    for (_, buf) in chunks {
+        let (head, tail) = rest.split_at_mut(buf.len());
+        parts.push((head, buf));
+        rest = tail;
+    }
+    parts
+        .into_par_iter()
+        .for_each(|(dst, src)| dst.copy_from_slice(src));
+    (offsets, indices)
+}
+
 /// Per-particle neighbour lists in compressed rows, each row sorted by neighbour index.
 #[derive(Default)]
 pub struct NeighbourLists {
@@ -400,17 +431,15 @@ impl NeighbourLists {
         let levels = Levels::new(x, reach);
         // Chunks of particles fill one buffer each (few allocations); concatenated in chunk
         // order, so the result does not depend on the thread count. A chunk is already a
-        // grain of work (CHUNK ≥ PAR_GRAIN particles): the chunks are split one by one (with
+        // grain of work (ROW_CHUNK ≥ PAR_GRAIN particles): the chunks are split one by one (with
         // a grain of PAR_GRAIN chunks, every scene below 131,072 particles built its lists
         // on one thread).
-        const CHUNK: usize = 512;
-        const _: () = assert!(CHUNK >= PAR_GRAIN);
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROW_CHUNK))
             .into_par_iter()
             .map(|c| {
-                let mut counts = Vec::with_capacity(CHUNK);
-                let mut buf: Vec<u32> = Vec::with_capacity(CHUNK * 40);
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let mut counts = Vec::with_capacity(ROW_CHUNK);
+                let mut buf: Vec<u32> = Vec::with_capacity(ROW_CHUNK * 40);
+                for i in c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n) {
                     let start = buf.len();
                     levels.for_each_pair(i, x, reach, |j| buf.push(j));
                     let row = &mut buf[start..];
@@ -429,27 +458,7 @@ impl NeighbourLists {
                 (counts, buf)
             })
             .collect();
-        let mut offsets = Vec::with_capacity(n + 1);
-        offsets.push(0u32);
-        let mut total = 0u32;
-        for (counts, _) in &chunks {
-            for c in counts {
-                total += c;
-                offsets.push(total);
-            }
-        }
-        // concatenate the chunk buffers in chunk order, copying in parallel
-        let mut indices = vec![0u32; total as usize];
-        let mut parts: Vec<(&mut [u32], &[u32])> = Vec::with_capacity(chunks.len());
-        let mut rest = &mut indices[..];
-        for (_, buf) in &chunks {
-            let (head, tail) = rest.split_at_mut(buf.len());
-            parts.push((head, buf));
-            rest = tail;
-        }
-        parts
-            .into_par_iter()
-            .for_each(|(dst, src)| dst.copy_from_slice(src));
+        let (offsets, indices) = concat_rows(n, &chunks);
         let mut anchor = vec![0.0; D * n];
         anchor
             .par_chunks_mut(D)
@@ -615,12 +624,11 @@ impl NeighbourLists {
             .collect();
         added.par_sort_unstable();
         // the new rows, chunk by chunk as in `build` (the result does not depend on threads)
-        const CHUNK: usize = 512;
         let old = &*self;
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROW_CHUNK))
             .into_par_iter()
             .map(|c| {
-                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (first, last) = (c * ROW_CHUNK, ((c + 1) * ROW_CHUNK).min(n));
                 let mut counts = Vec::with_capacity(last - first);
                 let mut buf: Vec<u32> = Vec::new();
                 let mut next = added.partition_point(|&(row, _)| (row as usize) < first);
@@ -659,26 +667,7 @@ impl NeighbourLists {
                 (counts, buf)
             })
             .collect();
-        let mut offsets = Vec::with_capacity(n + 1);
-        offsets.push(0u32);
-        let mut total = 0u32;
-        for (counts, _) in &chunks {
-            for c in counts {
-                total += c;
-                offsets.push(total);
-            }
-        }
-        let mut indices = vec![0u32; total as usize];
-        let mut parts: Vec<(&mut [u32], &[u32])> = Vec::with_capacity(chunks.len());
-        let mut rest = &mut indices[..];
-        for (_, buf) in &chunks {
-            let (head, tail) = rest.split_at_mut(buf.len());
-            parts.push((head, buf));
-            rest = tail;
-        }
-        parts
-            .into_par_iter()
-            .for_each(|(dst, src)| dst.copy_from_slice(src));
+        let (offsets, indices) = concat_rows(n, &chunks);
         self.offsets = offsets;
         self.indices = indices;
         stale.len()

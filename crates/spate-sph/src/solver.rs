@@ -788,7 +788,7 @@ fn step_impl<const D: usize>(
             .map(|i| {
                 let mut lim = f64::INFINITY;
                 if walls_quiet(quiet, i, f.h[i]) {
-                    return (lim, i);
+                    return (f64::INFINITY, i);
                 }
                 wl.for_each_ghost(
                     grid,

@@ -131,82 +131,36 @@ fn a_checkpoint_written_before_the_bed_lattice_resumes_with_the_direct_sums() {
 /// that version's uninterrupted run ends, not where this version's run of the scene ends.
 #[test]
 fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the_flow() {
-    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
     let tmp = tempfile::tempdir().expect("tempdir");
     // the radial dam break with splitting everywhere, coarse (4 m: 531 particles, steps of
     // at most 0.05 s)
-    let mut json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs/radial-dam-break-2d-split.json"),
-        )
-        .expect("read scene"),
-    )
-    .expect("scene json");
+    let mut json = job_json("radial-dam-break-2d-split");
     json["fluid"][0]["spacing"] = serde_json::json!(4.0);
     json["refinement"]["grid_spacing"] = serde_json::json!([4.0, 4.0]);
     json["numerics"]["time_step"]["max"] = serde_json::json!(0.05);
     json["time"] = serde_json::json!({ "end": 1.0, "output_interval": 0.5 });
-    json["output"] = serde_json::json!({ "csv": false });
-    let path = tmp.path().join("scene.json");
-    std::fs::write(&path, json.to_string()).expect("write scene");
-    let scene = spate_scene::Scene::from_path(&path).expect("scene");
-    let mut old = scene.clone();
-    if let Some(sp) = old.refinement.as_mut().and_then(|r| r.split.as_mut()) {
-        sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
-    }
-    let build = |s: &spate_scene::Scene| match s.build(tmp.path()).expect("build") {
-        spate_scene::Simulation::D2(r) => r,
-        spate_scene::Simulation::D1(_) => panic!("the scene is 2-D"),
-    };
-    let (now_tag, old_tag) = (
-        build(&scene).solver.model().tag(2),
-        build(&old).solver.model().tag(2),
-    );
-    assert_eq!(now_tag, format!("{old_tag}/spread=1"));
-    let run_to_end = |run: &mut spate_scene::Run<2>| loop {
-        if run.solver.step(&mut run.state).expect("step").finished {
-            break;
-        }
-    };
-    // this version's own uninterrupted run, for contrast
-    let mut spread = build(&scene);
-    run_to_end(&mut spread);
-
-    // what the older version wrote: its run stopped at step 5 (after its first splits),
-    // checkpointed under the scene's own hash
-    let hash = spate_scene::scene_hash(&scene, tmp.path()).expect("hash");
-    let mut run = build(&old);
-    while run.state.step < 5 {
-        run.solver.step(&mut run.state).expect("step");
-    }
-    assert!(
-        run.state.refinement.as_ref().is_some_and(|l| l.splits > 0),
-        "no split before the checkpoint"
-    );
-    let dir = tmp.path().join("run");
-    let meta = CheckpointMeta {
-        solver_version: "0.11.0".into(),
-        scene_hash: hash,
-        model_tag: old_tag.clone(),
-        step: run.state.step,
-        time: run.state.time,
-    };
-    CheckpointStore::new(dir.join("checkpoints"), 3)
-        .save(&meta, &run.state)
-        .expect("save");
-    run_to_end(&mut run);
-    assert!(
-        run.state != spread.state,
-        "the two hexagon turns gave the same run: the test would prove nothing"
-    );
-
-    resume_and_compare(
-        &path,
-        &dir,
-        hash,
-        old_tag,
-        &run.state,
-        "before the spread split hexagons",
+    resume_2d_legacy_checkpoint(
+        tmp.path(),
+        json,
+        Legacy {
+            make_old: |s| {
+                if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
+                    sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
+                }
+            },
+            suffix: "/spread=1",
+            // after the run's first splits
+            stop_at: 5,
+            version: "0.11.0",
+            warning: "before the spread split hexagons",
+            what: "hexagon turns",
+        },
+        |st| {
+            assert!(
+                st.refinement.as_ref().is_some_and(|l| l.splits > 0),
+                "no split before the checkpoint"
+            )
+        },
     );
 }
 
@@ -216,26 +170,64 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
 /// run ends, not where this version's run of the scene ends.
 #[test]
 fn a_checkpoint_written_before_the_exact_bed_resumes_with_the_summed_bed() {
-    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
     let tmp = tempfile::tempdir().expect("tempdir");
     // Thacker's basin at 200 m (about 700 particles), for 400 s
-    let mut json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../jobs/thacker-2d.json"),
-        )
-        .expect("read scene"),
-    )
-    .expect("scene json");
+    let mut json = job_json("thacker-2d");
     json["fluid"][0]["spacing"] = serde_json::json!(200.0);
     json["bed"]["spacing"] = serde_json::json!(200.0);
     json["time"] = serde_json::json!({ "end": 400.0, "output_interval": 200.0 });
+    resume_2d_legacy_checkpoint(
+        tmp.path(),
+        json,
+        Legacy {
+            make_old: |s| s.numerics.exact_bed = Some(false),
+            suffix: "/exact=1",
+            stop_at: 10,
+            version: "0.12.0",
+            warning: "before the bed read from its formula",
+            what: "beds",
+        },
+        |_| {},
+    );
+}
+
+/// A shipped scene of `jobs/` as JSON, to be edited before it is written out.
+fn job_json(name: &str) -> serde_json::Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../jobs/{name}.json"));
+    serde_json::from_str(&std::fs::read_to_string(path).expect("read scene")).expect("scene json")
+}
+
+/// An older version of a 2-D scene's model: how its scene differs, the model-tag suffix this
+/// version adds, where its run is checkpointed and what the worker warns on resuming it.
+struct Legacy {
+    make_old: fn(&mut spate_scene::Scene),
+    suffix: &'static str,
+    stop_at: u64,
+    version: &'static str,
+    warning: &'static str,
+    /// What differs between the two runs, for the message if they do not differ.
+    what: &'static str,
+}
+
+/// Write the 2-D scene `json` (its outputs turned off) into `dir`, check that this version's
+/// model tag is the older one's plus `legacy.suffix`, checkpoint the older model's run at
+/// step `legacy.stop_at` under the scene's own hash (`at_checkpoint` checks its state
+/// there), and resume that checkpoint with the worker: it must end where the older model's
+/// uninterrupted run ends, which differs from this version's run of the scene.
+fn resume_2d_legacy_checkpoint(
+    dir: &Path,
+    mut json: serde_json::Value,
+    legacy: Legacy,
+    at_checkpoint: impl Fn(&State<2>),
+) {
+    use spate_checkpoint::{CheckpointMeta, CheckpointStore};
     json["output"] = serde_json::json!({ "csv": false });
-    let path = tmp.path().join("scene.json");
+    let path = dir.join("scene.json");
     std::fs::write(&path, json.to_string()).expect("write scene");
     let scene = spate_scene::Scene::from_path(&path).expect("scene");
     let mut old = scene.clone();
-    old.numerics.exact_bed = Some(false);
-    let build = |s: &spate_scene::Scene| match s.build(tmp.path()).expect("build") {
+    (legacy.make_old)(&mut old);
+    let build = |s: &spate_scene::Scene| match s.build(dir).expect("build") {
         spate_scene::Simulation::D2(r) => r,
         spate_scene::Simulation::D1(_) => panic!("the scene is 2-D"),
     };
@@ -243,45 +235,43 @@ fn a_checkpoint_written_before_the_exact_bed_resumes_with_the_summed_bed() {
         build(&scene).solver.model().tag(2),
         build(&old).solver.model().tag(2),
     );
-    assert_eq!(now_tag, format!("{old_tag}/exact=1"));
+    assert_eq!(now_tag, format!("{old_tag}{}", legacy.suffix));
     let run_to_end = |run: &mut spate_scene::Run<2>| loop {
         if run.solver.step(&mut run.state).expect("step").finished {
             break;
         }
     };
-    let mut exact = build(&scene);
-    run_to_end(&mut exact);
+    // this version's own uninterrupted run, for contrast
+    let mut now = build(&scene);
+    run_to_end(&mut now);
 
-    let hash = spate_scene::scene_hash(&scene, tmp.path()).expect("hash");
+    // what the older version wrote: its run stopped at `stop_at`, checkpointed under the
+    // scene's own hash
+    let hash = spate_scene::scene_hash(&scene, dir).expect("hash");
     let mut run = build(&old);
-    while run.state.step < 10 {
+    while run.state.step < legacy.stop_at {
         run.solver.step(&mut run.state).expect("step");
     }
-    let dir = tmp.path().join("run");
+    at_checkpoint(&run.state);
+    let run_dir = dir.join("run");
     let meta = CheckpointMeta {
-        solver_version: "0.12.0".into(),
+        solver_version: legacy.version.into(),
         scene_hash: hash,
         model_tag: old_tag.clone(),
         step: run.state.step,
         time: run.state.time,
     };
-    CheckpointStore::new(dir.join("checkpoints"), 3)
+    CheckpointStore::new(run_dir.join("checkpoints"), 3)
         .save(&meta, &run.state)
         .expect("save");
     run_to_end(&mut run);
     assert!(
-        run.state != exact.state,
-        "the two beds gave the same run: the test would prove nothing"
+        run.state != now.state,
+        "the two {} gave the same run: the test would prove nothing",
+        legacy.what
     );
 
-    resume_and_compare(
-        &path,
-        &dir,
-        hash,
-        old_tag,
-        &run.state,
-        "before the bed read from its formula",
-    );
+    resume_and_compare(&path, &run_dir, hash, old_tag, &run.state, legacy.warning);
 }
 
 /// Resume the newest checkpoint in `dir` with the worker binary (one thread) and check that

@@ -815,6 +815,14 @@ pub fn refinement<const D: usize>(
         split,
         merge,
         max_particles: spec.max_particles,
+        active_set: match spec.active_set {
+            Some(crate::format::ActiveSetSpec::ListRows) => {
+                spate_sph::refine::ScatterActiveSet::ListRows
+            }
+            Some(crate::format::ActiveSetSpec::Exact) | None => {
+                spate_sph::refine::ScatterActiveSet::Exact
+            }
+        },
     })
 }
 

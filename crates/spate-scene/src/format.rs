@@ -756,6 +756,24 @@ pub struct RefinementSpec {
     /// Merging (coalescing); omitted means none.
     #[serde(default)]
     pub merge: Option<MergeSpec>,
+    /// Which particles each pass of the scatter depth solve sums: `"exact"` (default: those
+    /// whose sum reads a changed `h`, by exact distances) or `"list_rows"` (every list
+    /// neighbour of an unconverged particle, the solve before 2026-12-25). Omitted is not
+    /// written back, so older scene files keep their hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub active_set: Option<ActiveSetSpec>,
+}
+
+/// `refinement.active_set`: how the scatter depth solve picks the particles of each pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActiveSetSpec {
+    /// The unconverged particles and those within `2·h_j` of one (`j` the unconverged
+    /// particle, its `h` before or after the pass): lists are reused from the step.
+    Exact,
+    /// The unconverged particles and every neighbour in their rows of lists built fresh in
+    /// the solve (reach `1.25·h`): the results of a run before 2026-12-25.
+    ListRows,
 }
 
 fn default_max_particles() -> usize {

@@ -125,6 +125,9 @@ pub struct ModelChoice {
     /// 2-D splitting that turns each hexagon away from the particles around it
     /// ([`crate::refine::SplitOrientation::Spread`]).
     pub split_spread: bool,
+    /// A refined run whose scatter depth solve picks each pass's particles by exact
+    /// distances ([`crate::refine::ScatterActiveSet::Exact`]).
+    pub scatter_exact: bool,
 }
 
 impl ModelChoice {
@@ -151,8 +154,11 @@ impl ModelChoice {
         // `/exact=1` only for a bed read from its formula, so a checkpoint of the summed bed
         // (all earlier versions) is resumed with the sums
         let exact = if self.exact_bed { "/exact=1" } else { "" };
+        // `/active=1` only for a refined run with the exact active set, so a checkpoint of a
+        // refined run of an earlier version (the list rows) is resumed with them
+        let active = if self.scatter_exact { "/active=1" } else { "" };
         format!(
-            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}{spread}{exact}",
+            "swe-sph/{dim}d/{stab}/muscl={}/bed={}/friction={}/walls={}{open}{wb}{lattice}{spread}{exact}{active}",
             self.muscl as u8, self.bed as u8, self.friction as u8, self.walls as u8
         )
     }

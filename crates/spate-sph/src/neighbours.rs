@@ -22,6 +22,12 @@ const MAX_CELLS_PER_PARTICLE: usize = 4;
 /// Rows built per work item by [`NeighbourLists::build`] and [`NeighbourLists::refresh`],
 /// each into one buffer (few allocations), concatenated in order by `concat_rows`.
 const ROW_CHUNK: usize = 512;
+
+/// The displacement, as a share of its own `h`, a particle may make before its row is
+/// rebuilt by [`NeighbourLists::refresh`] (the per-particle test of
+/// [`NeighbourLists::ceiling`]). `1 + MOVE_SHARE/2` must not exceed the margin the rows are
+/// rebuilt with (the solver's 1.25).
+pub const MOVE_SHARE: f64 = 0.25;
 const _: () = assert!(ROW_CHUNK >= PAR_GRAIN);
 
 /// A uniform grid of square cells over the particles' bounding box.
@@ -411,6 +417,9 @@ pub struct NeighbourLists {
     reach: Vec<f64>,
     /// Positions when the lists were built, flattened (`D` values per particle).
     anchor: Vec<f64>,
+    /// The rows' buffer before the last [`NeighbourLists::refresh`], kept so the next one
+    /// writes into memory already mapped.
+    spare: Vec<u32>,
 }
 
 impl NeighbourLists {
@@ -426,6 +435,7 @@ impl NeighbourLists {
                 indices: Vec::new(),
                 reach: Vec::new(),
                 anchor: Vec::new(),
+                spare: Vec::new(),
             };
         }
         let levels = Levels::new(x, reach);
@@ -470,6 +480,7 @@ impl NeighbourLists {
             indices,
             reach: reach.to_vec(),
             anchor,
+            spare: Vec::new(),
         }
     }
 
@@ -490,22 +501,75 @@ impl NeighbourLists {
     }
 
     /// Whether the lists still hold every pair with `r < 2·max(h_i, h_j)` for the particles
-    /// now at `x` with smoothing lengths `h`: true when `h_k + (d_k + d_max)/2 ≤ reach_k` for
-    /// every particle, `d_k` being its displacement since the build and `d_max` the largest.
-    /// A pair missing from the lists had `r_build ≥ 2·reach_k` for the one of the two with the
-    /// larger `h` now (`k`), and `r ≥ r_build − d_i − d_j ≥ 2·reach_k − d_k − d_max ≥ 2·h_k`:
-    /// it is still outside both supports. A particle that has barely moved needs only half the
-    /// margin of the fastest one, so a fast front no longer invalidates the lists of a still
-    /// reservoir on its own.
+    /// now at `x` with smoothing lengths `h` ([`Self::ceiling`] is `Some`).
     ///
     /// Every sum over a row tests the exact kernel support, so any valid lists give the same
     /// bits as freshly built ones: reusing them is invisible in the results.
     pub fn valid_for<const D: usize>(&self, x: &[Vector<D>], h: &[f64]) -> bool {
+        self.ceiling(x, h).is_some()
+    }
+
+    /// If the lists are valid for the particles now at `x` with smoothing lengths `h`, the
+    /// largest smoothing lengths `H ≥ h` they serve: they hold every pair with
+    /// `r < 2·max(H_i, H_j)`, so also every pair any `h' ≤ H` needs. For loops that change
+    /// `h` but not `x` (the scatter depth solve): computed once, it tells after each pass
+    /// whether the lists still hold. `None` when they are not valid (or are for another
+    /// particle count).
+    ///
+    /// A pair missing from the lists had anchors `|a_i − a_j| ≥ 2·max(reach_i, reach_j)`, so
+    /// `r ≥ 2·reach_k − d_i − d_j` for `k` the one of the two with the larger `h` now (`d` the
+    /// displacements since the anchors). It is outside both supports when
+    /// `d_i + d_j ≤ 2·(reach_k − h_k)`, which either of two tests guarantees for every pair:
+    /// - **per particle**: every `d_k ≤ c·h_k` and `h_k·(1 + c/2) + d_k/2 ≤ reach_k`, with
+    ///   `c` = [`MOVE_SHARE`]: the partner, with the smaller `h`, moved at most `c·h_k`. A fast
+    ///   front then invalidates only its own rows, however small the `h` elsewhere (split
+    ///   daughters);
+    /// - **global**: `h_k + (d_k + d_max)/2 ≤ reach_k`, `d_max` the largest displacement; a
+    ///   particle that has barely moved needs only half the margin of the fastest one.
+    pub fn ceiling<const D: usize>(&self, x: &[Vector<D>], h: &[f64]) -> Option<Vec<f64>> {
         if x.len() != self.reach.len() || h.len() != x.len() || self.anchor.len() != D * x.len() {
-            return false;
+            return None;
         }
-        let moved: Vec<f64> = x
+        let moved = self.displacements(x);
+        let c = MOVE_SHARE;
+        let per_particle = h
             .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .zip(&moved)
+            .zip(&self.reach)
+            .all(|((h, d), reach)| *d <= c * h && h * (1.0 + 0.5 * c) + 0.5 * d <= *reach);
+        if per_particle {
+            // at H_k = (reach_k − d_k/2)/(1 + c/2) ≥ h_k the test still holds (d_k ≤ c·H_k)
+            return Some(
+                moved
+                    .par_iter()
+                    .with_min_len(PAR_GRAIN)
+                    .zip(&self.reach)
+                    .map(|(d, reach)| (reach - 0.5 * d) / (1.0 + 0.5 * c))
+                    .collect(),
+            );
+        }
+        let dmax = moved
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .cloned()
+            .reduce(|| 0.0, f64::max);
+        let ceiling: Vec<f64> = moved
+            .par_iter()
+            .with_min_len(PAR_GRAIN)
+            .zip(&self.reach)
+            .map(|(d, reach)| reach - 0.5 * (d + dmax))
+            .collect();
+        h.par_iter()
+            .with_min_len(PAR_GRAIN)
+            .zip(&ceiling)
+            .all(|(h, top)| h <= top)
+            .then_some(ceiling)
+    }
+
+    /// Each particle's distance from its anchor.
+    fn displacements<const D: usize>(&self, x: &[Vector<D>]) -> Vec<f64> {
+        x.par_iter()
             .with_min_len(PAR_GRAIN)
             .enumerate()
             .map(|(i, p)| {
@@ -516,35 +580,43 @@ impl NeighbourLists {
                 }
                 d2.sqrt()
             })
-            .collect();
-        let dmax = moved
-            .par_iter()
-            .with_min_len(PAR_GRAIN)
-            .cloned()
-            .reduce(|| 0.0, f64::max);
-        h.par_iter()
-            .with_min_len(PAR_GRAIN)
-            .zip(&self.reach)
-            .zip(&moved)
-            .all(|((h, reach), d)| h + 0.5 * (d + dmax) <= *reach)
+            .collect()
+    }
+
+    /// Add empty, not yet built rows for particles appended at the end of the arrays (split
+    /// daughters at `x_new`), keeping every other row. The lists are not valid until the next
+    /// [`Self::refresh`], which rebuilds the new rows (their reach is zero, so they are
+    /// stale) and adds the new particles to their neighbours' rows; the kept rows still hold
+    /// every pair among the old particles.
+    pub fn append_unbuilt<const D: usize>(&mut self, x_new: &[Vector<D>]) {
+        let end = *self.offsets.last().unwrap_or(&0);
+        if self.offsets.is_empty() {
+            self.offsets.push(0);
+        }
+        for p in x_new {
+            self.offsets.push(end);
+            self.reach.push(0.0);
+            self.anchor.extend_from_slice(p.as_slice());
+        }
     }
 
     /// Bring the lists up to date for the particles now at `x` with smoothing lengths `h`,
     /// rebuilding only the rows that need it; afterwards [`Self::valid_for`] holds. Returns
     /// the number of rows rebuilt (`n` for a whole new build).
     ///
-    /// Each particle keeps its own anchor (where its row was built) and reach, and a pair is
-    /// missing from the lists only if `|a_i − a_j| ≥ 2·max(reach_i, reach_j)`: this is what
-    /// [`Self::valid_for`]'s proof needs (`r_now ≥ |a_i − a_j| − d_i − d_j`), whether the
-    /// anchors are of one build or of several. With `τ = (margin − 1)·min h`, the rows of
-    /// the particles that moved more than `τ` from their anchor, or whose `h` no longer
-    /// satisfies `h + (d + τ)/2 ≤ reach`, are rebuilt at the present position with reach
-    /// `margin·h`, against every other particle's anchor and reach; each such particle is
-    /// also added to the kept rows of its new neighbours. Every displacement is then at most
-    /// `τ`, so the test holds for the kept rows by their choice, and for the rebuilt ones
-    /// because `h + τ/2 ≤ margin·h`. Rows stay sorted and supersets of what a fresh build
-    /// holds, so the sums over them are the same bits (every sum tests the exact support).
-    /// When more than half the rows would be rebuilt, everything is.
+    /// Each particle keeps its own anchor (where its row was built) and reach, and row `k`
+    /// holds exactly the `j` with `|a_k − a_j| < 2·max(reach_k, reach_j)`, as a build at the
+    /// anchors would: a pair is then missing only if it is that far apart, which is what
+    /// [`Self::ceiling`]'s proof needs, whether the anchors are of one build or of several.
+    /// The rows of the particles that fail its per-particle test (moved more than `c·h` from
+    /// their anchor, or `h·(1 + c/2) + d/2 > reach`, `c` = [`MOVE_SHARE`]) are rebuilt at the
+    /// present position with reach `margin·h`, against every other particle's anchor and
+    /// reach; in the kept rows their old entries are replaced by where they are now in reach
+    /// (rows do not grow with stale pairs). The kept rows pass the test by their choice, the
+    /// rebuilt ones because `1 + c/2 ≤ margin`. Rows stay sorted and hold every pair a fresh
+    /// build at the present positions would, so the sums over them are the same bits (every
+    /// sum tests the exact support). When more than half the rows would be rebuilt,
+    /// everything is. Rows appended by [`Self::append_unbuilt`] are built here.
     pub fn refresh<const D: usize>(&mut self, x: &[Vector<D>], h: &[f64], margin: f64) -> usize {
         let n = x.len();
         let full = |l: &mut Self| {
@@ -559,26 +631,18 @@ impl NeighbourLists {
         if n == 0 || n != self.len() || h.len() != n || self.anchor.len() != D * n {
             return full(self);
         }
+        debug_assert!(1.0 + 0.5 * MOVE_SHARE <= margin);
         let anchor_of = |a: &[f64], k: usize| Vector::<D>::from_column_slice(&a[k * D..k * D + D]);
-        let moved: Vec<f64> = x
-            .par_iter()
-            .with_min_len(PAR_GRAIN)
-            .enumerate()
-            .map(|(k, p)| (p - anchor_of(&self.anchor, k)).norm())
-            .collect();
-        let h_min = h
-            .par_iter()
-            .with_min_len(PAR_GRAIN)
-            .cloned()
-            .reduce(|| f64::INFINITY, f64::min);
-        let tau = (margin - 1.0) * h_min;
+        let moved = self.displacements(x);
+        let c = MOVE_SHARE;
         let reach = &self.reach;
         let stale: Vec<u32> = (0..n as u32)
             .into_par_iter()
             .with_min_len(PAR_GRAIN)
             .filter(|&k| {
                 let k = k as usize;
-                !(moved[k] <= tau && h[k] + 0.5 * (moved[k] + tau) <= reach[k])
+                let (d, h) = (moved[k], h[k]);
+                !(d <= c * h && h * (1.0 + 0.5 * c) + 0.5 * d <= reach[k])
             })
             .collect();
         if stale.is_empty() {
@@ -598,89 +662,135 @@ impl NeighbourLists {
             .map(|k| anchor_of(&self.anchor, k))
             .collect();
         let levels = Levels::new(&anchors, &self.reach);
-        let rows: Vec<Vec<u32>> = stale
-            .par_iter()
-            .map(|&b| {
-                let mut row = Vec::new();
-                levels.for_each_pair(b as usize, &anchors, &self.reach, |j| row.push(j));
-                row.sort_unstable();
-                row.dedup();
-                row
-            })
-            .collect();
-        let mut rebuilt: Vec<Option<u32>> = vec![None; n];
-        for (r, &b) in stale.iter().enumerate() {
-            rebuilt[b as usize] = Some(r as u32);
-        }
-        // (kept row, stale particle to add to it), sorted by row, then by particle
-        let mut added: Vec<(u32, u32)> = stale
-            .par_iter()
-            .zip(rows.par_iter())
-            .flat_map_iter(|(&b, row)| {
-                row.iter()
-                    .filter(|&&j| rebuilt[j as usize].is_none())
-                    .map(move |&j| (j, b))
-            })
-            .collect();
-        added.par_sort_unstable();
-        // the new rows, chunk by chunk as in `build` (the result does not depend on threads)
-        let old = &*self;
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROW_CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (first, last) = (c * ROW_CHUNK, ((c + 1) * ROW_CHUNK).min(n));
-                let mut counts = Vec::with_capacity(last - first);
-                let mut buf: Vec<u32> = Vec::new();
-                let mut next = added.partition_point(|&(row, _)| (row as usize) < first);
-                for (k, row) in rebuilt.iter().enumerate().take(last).skip(first) {
-                    let begin = buf.len();
-                    match *row {
-                        Some(r) => buf.extend_from_slice(&rows[r as usize]),
-                        None => {
-                            let end = next
-                                + added[next..]
-                                    .iter()
-                                    .take_while(|(row, _)| *row as usize == k)
-                                    .count();
-                            let mut new = added[next..end].iter().map(|&(_, b)| b).peekable();
-                            // merge two sorted runs, once each
-                            for &j in old.of(k) {
-                                while let Some(&b) = new.peek() {
-                                    if b < j {
-                                        buf.push(b);
-                                        new.next();
-                                    } else {
-                                        if b == j {
-                                            new.next();
-                                        }
-                                        break;
-                                    }
-                                }
-                                buf.push(j);
-                            }
-                            buf.extend(new);
-                            next = end;
+        // the stale particles' rows, in stale order: ROW_CHUNK rows per buffer
+        let stale_chunks: Vec<(Vec<u32>, Vec<u32>)> = stale
+            .par_chunks(ROW_CHUNK)
+            .map(|part| {
+                let mut counts = Vec::with_capacity(part.len());
+                let mut buf: Vec<u32> = Vec::with_capacity(part.len() * 64);
+                for &b in part {
+                    let start = buf.len();
+                    levels.for_each_pair(b as usize, &anchors, &self.reach, |j| buf.push(j));
+                    let row = &mut buf[start..];
+                    row.sort_unstable();
+                    let mut len = 0;
+                    for k in 0..row.len() {
+                        if k == 0 || row[k] != row[k - 1] {
+                            row[len] = row[k];
+                            len += 1;
                         }
                     }
-                    counts.push((buf.len() - begin) as u32);
+                    buf.truncate(start + len);
+                    counts.push(len as u32);
                 }
                 (counts, buf)
             })
             .collect();
-        let (offsets, indices) = concat_rows(n, &chunks);
+        let (row_start, row_entries) = concat_rows(stale.len(), &stale_chunks);
+        drop(stale_chunks);
+        let row_of = |r: usize| &row_entries[row_start[r] as usize..row_start[r + 1] as usize];
+        let mut rebuilt: Vec<u32> = vec![u32::MAX; n];
+        for (r, &b) in stale.iter().enumerate() {
+            rebuilt[b as usize] = r as u32;
+        }
+        // the stale particles to add to each kept row, bucketed by row (a counting sort);
+        // filled in ascending stale order, so each bucket is sorted
+        let mut add_start = vec![0u32; n + 1];
+        for r in 0..stale.len() {
+            for &j in row_of(r) {
+                if rebuilt[j as usize] == u32::MAX {
+                    add_start[j as usize + 1] += 1;
+                }
+            }
+        }
+        for k in 0..n {
+            add_start[k + 1] += add_start[k];
+        }
+        let mut fill = add_start.clone();
+        let mut added = vec![0u32; add_start[n] as usize];
+        for (r, &b) in stale.iter().enumerate() {
+            for &j in row_of(r) {
+                let j = j as usize;
+                if rebuilt[j] == u32::MAX {
+                    added[fill[j] as usize] = b;
+                    fill[j] += 1;
+                }
+            }
+        }
+        drop(fill);
+        // the new rows: their lengths, then each chunk of rows written in place into one
+        // buffer (the previous rows' buffer of the last refresh, reused)
+        let mut out = std::mem::take(&mut self.spare);
+        let old = &*self;
+        let lens: Vec<u32> = (0..n)
+            .into_par_iter()
+            .with_min_len(PAR_GRAIN)
+            .map(|k| {
+                let new = &added[add_start[k] as usize..add_start[k + 1] as usize];
+                if rebuilt[k] != u32::MAX {
+                    row_of(rebuilt[k] as usize).len() as u32
+                } else {
+                    let kept = old
+                        .of(k)
+                        .iter()
+                        .filter(|&&j| rebuilt[j as usize] == u32::MAX);
+                    (kept.count() + new.len()) as u32
+                }
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0u32);
+        let mut total = 0u32;
+        for l in &lens {
+            total += l;
+            offsets.push(total);
+        }
+        out.clear();
+        out.resize(total as usize, 0);
+        let mut parts: Vec<(usize, &mut [u32])> = Vec::with_capacity(n.div_ceil(ROW_CHUNK));
+        let mut rest = &mut out[..];
+        for c in 0..n.div_ceil(ROW_CHUNK) {
+            let (first, last) = (c * ROW_CHUNK, ((c + 1) * ROW_CHUNK).min(n));
+            let (head, tail) = rest.split_at_mut((offsets[last] - offsets[first]) as usize);
+            parts.push((first, head));
+            rest = tail;
+        }
+        let offs = &offsets;
+        parts.into_par_iter().for_each(|(first, dst)| {
+            let last = (first + ROW_CHUNK).min(n);
+            let base = offs[first] as usize;
+            for k in first..last {
+                let row = &mut dst[offs[k] as usize - base..offs[k + 1] as usize - base];
+                let new = &added[add_start[k] as usize..add_start[k + 1] as usize];
+                if rebuilt[k] != u32::MAX {
+                    row.copy_from_slice(row_of(rebuilt[k] as usize));
+                    continue;
+                }
+                // the kept entries (the rebuilt particles' old ones dropped) merged with
+                // the rebuilt particles now in reach: two sorted runs, disjoint
+                let mut new = new.iter().copied().peekable();
+                let mut w = 0;
+                for &j in old.of(k) {
+                    if rebuilt[j as usize] != u32::MAX {
+                        continue;
+                    }
+                    while let Some(b) = new.next_if(|&b| b < j) {
+                        row[w] = b;
+                        w += 1;
+                    }
+                    row[w] = j;
+                    w += 1;
+                }
+                for b in new {
+                    row[w] = b;
+                    w += 1;
+                }
+                debug_assert_eq!(w, row.len());
+            }
+        });
+        self.spare = std::mem::replace(&mut self.indices, out);
         self.offsets = offsets;
-        self.indices = indices;
         stale.len()
-    }
-
-    /// Whether particle `i`'s row still holds every pair it needs with smoothing length `h`
-    /// *when no particle has moved since the build*: `h ≤ reach_i`, which is
-    /// [`Self::valid_for`]'s test for that particle with zero displacements. For loops that
-    /// change `h` but not `x` (the scatter depth solve) and check only the particles whose
-    /// `h` changed.
-    #[inline]
-    pub fn holds_in_place(&self, i: usize, h: f64) -> bool {
-        h <= self.reach[i]
     }
 
     /// Total number of stored pairs (diagnostics).
@@ -865,11 +975,119 @@ mod tests {
                     }
                 }
             }
+            assert_rows_match_anchors(&lists, step);
         }
         assert!(partial > 10, "{partial} partial refreshes");
         assert!(
             rows_rebuilt < partial * n / 3,
             "{rows_rebuilt} rows in {partial} refreshes of {n}"
         );
+    }
+
+    /// Every row is exactly what a build at the anchors with the stored reaches would hold:
+    /// refreshed rows drop the pairs their particles moved out of.
+    fn assert_rows_match_anchors(lists: &NeighbourLists, step: usize) {
+        let n = lists.len();
+        let a = |k: usize| Vector::<2>::new(lists.anchor[2 * k], lists.anchor[2 * k + 1]);
+        for i in 0..n {
+            let want: Vec<u32> = (0..n)
+                .filter(|&j| {
+                    let lim = 2.0 * lists.reach[i].max(lists.reach[j]);
+                    j != i && (a(i) - a(j)).norm_squared() < lim * lim
+                })
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(lists.of(i), &want[..], "step {step}: row {i}");
+        }
+    }
+
+    /// Particles appended after a build (split daughters) get their rows at the next
+    /// refresh and are added to their neighbours' rows; until then the lists are not valid.
+    #[test]
+    fn appended_particles_are_listed_after_the_refresh() {
+        let mut x = Vec::new();
+        for i in 0..20 {
+            for j in 0..20 {
+                x.push(Vector::<2>::new(i as f64 * 0.1, j as f64 * 0.1));
+            }
+        }
+        let mut h = vec![0.12; x.len()];
+        let reach: Vec<f64> = h.iter().map(|h| h * 1.25).collect();
+        let mut lists = NeighbourLists::build(&x, &reach);
+        // six daughters around each of three mothers, whose h shrinks
+        let mut new = Vec::new();
+        for &m in &[21usize, 150, 377] {
+            h[m] *= 0.9;
+            for k in 0..6 {
+                let t = k as f64 * std::f64::consts::PI / 3.0;
+                new.push(x[m] + Vector::<2>::new(t.cos(), t.sin()) * 0.04);
+            }
+        }
+        lists.append_unbuilt(&new);
+        x.extend_from_slice(&new);
+        h.resize(x.len(), 0.108);
+        assert_eq!(lists.len(), x.len());
+        assert!(
+            !lists.valid_for(&x, &h),
+            "unbuilt rows must not pass as valid"
+        );
+        let rebuilt = lists.refresh(&x, &h, 1.25);
+        assert!(
+            rebuilt >= new.len() && rebuilt < x.len() / 2,
+            "{rebuilt} rows rebuilt"
+        );
+        assert!(lists.valid_for(&x, &h));
+        for i in 0..x.len() {
+            let row = lists.of(i);
+            assert!(row.windows(2).all(|w| w[0] < w[1]), "row {i}");
+            for j in 0..x.len() {
+                if i != j && (x[i] - x[j]).norm() < 2.0 * h[i].max(h[j]) {
+                    assert!(row.contains(&(j as u32)), "{i}-{j} missing");
+                }
+            }
+        }
+        assert_rows_match_anchors(&lists, 0);
+    }
+
+    /// The per-particle test keeps lists valid when one large-`h` particle has moved farther
+    /// than the smallest `h` allows under the global test, and what [`NeighbourLists::ceiling`]
+    /// returns is a bound the lists really serve: every pair within `2·max(H_i, H_j)` is held.
+    #[test]
+    fn the_ceiling_is_served_by_the_lists() {
+        let mut x = Vec::new();
+        let mut h = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                x.push(Vector::<2>::new(i as f64 * 0.05, j as f64 * 0.05));
+                // a coarse half and a fine half
+                h.push(if i < 15 { 0.12 } else { 0.03 });
+            }
+        }
+        let reach: Vec<f64> = h.iter().map(|h| h * 1.25).collect();
+        let lists = NeighbourLists::build(&x, &reach);
+        // coarse particles move by 0.2 h, fine ones barely
+        let mut y = x.clone();
+        for (k, p) in y.iter_mut().enumerate() {
+            let d = if h[k] > 0.1 { 0.2 * h[k] } else { 0.001 * h[k] };
+            *p += Vector::<2>::new(d * 0.6, d * 0.8);
+        }
+        let dmax = (0..y.len())
+            .map(|k| (y[k] - x[k]).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            (0..y.len()).any(|k| h[k] + 0.5 * dmax > reach[k]),
+            "the global test alone would reject these lists"
+        );
+        let top = lists
+            .ceiling(&y, &h)
+            .expect("valid by the per-particle test");
+        for i in 0..y.len() {
+            assert!(top[i] >= h[i]);
+            for j in 0..y.len() {
+                if i != j && (y[i] - y[j]).norm() < 2.0 * top[i].max(top[j]) {
+                    assert!(lists.of(i).contains(&(j as u32)), "{i}-{j} missing");
+                }
+            }
+        }
     }
 }

@@ -132,6 +132,23 @@ pub struct Refinement {
     pub merge: Option<MergeParams>,
     /// Largest number of fluid particles the run may have.
     pub max_particles: usize,
+    /// How the scatter depth solve picks the particles a pass sums ([`ScatterActiveSet`]).
+    #[serde(default)]
+    pub active_set: ScatterActiveSet,
+}
+
+/// Which particles a pass of the scatter depth solve ([`scatter_density`]) sums after the
+/// first, besides the unconverged ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ScatterActiveSet {
+    /// Those whose sum reads an unconverged particle's `h` (`r_ij < 2·h_j`, old or new), from
+    /// exact distances: the solve can reuse the step's lists (default since 2026-12-25).
+    #[default]
+    Exact,
+    /// Every neighbour in the unconverged particle's row of lists built fresh in the solve
+    /// (`r < 2·1.25·max(h_i, h_j)` at the last build), as before 2026-12-25: kept so that a
+    /// checkpoint written then resumes with the same bits.
+    ListRows,
 }
 
 /// The refinement's part of the state: reference values and the ledger of splits and merges.
@@ -740,20 +757,28 @@ const REACH_MARGIN: f64 = 1.25;
 /// Scatter-form depth solve (SCHEME.md §3.6) from the predicted densities `rho_start`:
 /// `ρ_i = m_i W(0,h_i) + Σ_j m_j W(r_ij, h_j) + ghosts(h_i) + buffer(h_i)`, iterated as a
 /// global Jacobi fixed point (all ρ, then all h) until `max |ρ^k − S|/ρ^k < tol` or the
-/// iteration cap. After the first pass only the particles whose own residual or a list
-/// neighbour's was above the tolerance are iterated (the reference skips such converged
-/// cells). Returns the final lists, the number of passes and the number of particles whose
-/// last residual was above the tolerance.
+/// iteration cap. After the first pass only the particles whose own residual was above the
+/// tolerance, and those whose sum reads such a particle's `h` (`r_ij < 2·h_j` before or after
+/// its update), are iterated: the reference likewise skips cells whose particles and
+/// neighbouring cells' particles have converged. Returns lists valid for the final `h`, the
+/// number of passes and the number of particles whose last residual was above the tolerance.
 ///
-/// The lists are built fresh here, never taken over from an earlier step: which particles
-/// count as a list neighbour decides the active set, so the lists must be a function of the
-/// state alone, as they are in a run resumed from a checkpoint. Reused lists hold extra,
-/// older pairs, and a resumed run would skip other particles than the run that wrote the
-/// checkpoint and end with other bits.
+/// `lists` are the step's lists if it has any (from the momentum sweep, or with rows for
+/// this step's split daughters still to build): they are brought up to date here
+/// ([`NeighbourLists::refresh`]) rather than built anew. The results do not depend on which
+/// lists were passed: every sum and the choice of the next pass's particles test exact
+/// distances against `h` over rows sorted by index, so a run resumed from a checkpoint (which
+/// builds fresh lists) has the same bits.
+///
+/// With [`ScatterActiveSet::ListRows`] the solve is the one before 2026-12-25: lists built
+/// fresh here (again whenever an `h` outgrows its reach), and every row neighbour of an
+/// unconverged particle summed in the next pass; `lists` is then not used.
 #[allow(clippy::too_many_arguments)]
 pub fn scatter_density<const D: usize>(
     f: &mut Fluid<D>,
     rho_start: &[f64],
+    lists: Option<NeighbourLists>,
+    active_set: ScatterActiveSet,
     walls: Option<(&Walls<D>, &CellGrid<D>)>,
     open: Option<(&OpenBoundaries<D>, &CellGrid<D>)>,
     coef: f64,
@@ -766,31 +791,44 @@ pub fn scatter_density<const D: usize>(
         .into_par_iter()
         .map(|i| h_of_rho::<D>(f.h0[i], f.rho0[i], rho[i]))
         .collect();
-    let mut lists: Option<NeighbourLists> = None;
+    // lists valid for the positions and the starting h, and the largest h they serve (no
+    // particle moves here, so they hold while every h stays below it)
+    let by_rows = active_set == ScatterActiveSet::ListRows;
+    let fresh = |h: &[f64]| {
+        let reach: Vec<f64> = h.par_iter().map(|h| h * REACH_MARGIN).collect();
+        NeighbourLists::build(&f.x, &reach)
+    };
+    let mut l = match lists {
+        Some(mut l) if l.len() == n && !by_rows => {
+            if !l.valid_for(&f.x, &h) {
+                l.refresh(&f.x, &h, REACH_MARGIN);
+            }
+            l
+        }
+        _ => fresh(&h),
+    };
+    let mut ceiling = l
+        .ceiling(&f.x, &h)
+        .expect("lists valid for these particles");
+    // the h the lists were last built with (`ListRows` only)
+    let mut built_h = h.clone();
     let mut passes = 0;
     let mut not_converged = 0;
-    // particles still iterated: as in the reference (`loop_2D.f`, which skips cells whose
-    // particles and neighbouring cells' particles have converged), a particle whose own
-    // residual and every list neighbour's were below the tolerance keeps its ρ and h
     let mut active = vec![true; n];
-    // the particles whose h changed in the last pass (all of them before the first)
-    let mut changed: Vec<usize> = (0..n).collect();
+    let mut changed_before: Vec<usize> = Vec::new();
     while passes <= max_iterations {
         passes += 1;
-        // The positions do not move here, so lists built in this call stay valid as long as
-        // every h is within its reach, and only the h of last pass's active particles can
-        // have changed (`NeighbourLists::valid_for` with no displacement).
-        let stale = match lists.as_ref() {
-            None => true,
-            Some(l) => changed.iter().any(|&i| !l.holds_in_place(i, h[i])),
-        };
-        if stale {
-            let reach: Vec<f64> = h.par_iter().map(|h| h * REACH_MARGIN).collect();
-            lists = Some(NeighbourLists::build(&f.x, &reach));
+        if by_rows
+            && changed_before
+                .iter()
+                .any(|&i| h[i] > REACH_MARGIN * built_h[i])
+        {
+            // the solve before 2026-12-25: built anew when an h outgrew its reach
+            l = fresh(&h);
+            built_h.copy_from_slice(&h);
         }
-        let l = lists.as_ref().expect("built above");
         let fr = &*f;
-        let (hr, rr, act) = (&h, &rho, &active);
+        let (hr, rr, act, lr) = (&h, &rho, &active, &l);
         let sums: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| {
@@ -801,7 +839,7 @@ pub fn scatter_density<const D: usize>(
                 let hi = hr[i];
                 let own = fr.mass[i] * w0::<D>(hi);
                 let mut s = own;
-                for &j in l.of(i) {
+                for &j in lr.of(i) {
                     let j = j as usize;
                     let hj = hr[j];
                     let r2 = (xi - fr.x[j]).norm_squared();
@@ -832,15 +870,16 @@ pub fn scatter_density<const D: usize>(
                 s
             })
             .collect();
-        let converged: Vec<bool> = (0..n)
+        let unconverged: Vec<usize> = (0..n)
             .into_par_iter()
-            .map(|i| (rr[i] - sums[i]).abs() < tol * rr[i])
+            .filter(|&i| (rr[i] - sums[i]).abs() >= tol * rr[i])
             .collect();
-        let unconverged: Vec<usize> = (0..n).filter(|&i| !converged[i]).collect();
         not_converged = unconverged.len() as u32;
         rho = sums;
-        // an inactive particle keeps its ρ, so its h (a function of ρ alone) is unchanged
-        changed = (0..n).filter(|&i| active[i]).collect();
+        // an inactive particle keeps its ρ, so its h (a function of ρ alone) is unchanged;
+        // `reads` is the larger of each particle's h before and after the pass
+        let changed: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
+        let mut reads = h.clone();
         {
             let (fr, rr) = (&*f, &rho);
             let new_h: Vec<f64> = changed
@@ -849,30 +888,46 @@ pub fn scatter_density<const D: usize>(
                 .collect();
             for (&i, hi) in changed.iter().zip(new_h) {
                 h[i] = hi;
+                reads[i] = reads[i].max(hi);
             }
+        }
+        if !by_rows && changed.iter().any(|&i| reads[i] > ceiling[i]) {
+            // the lists then hold every pair with r < 2·max(reads_i, reads_j)
+            l.refresh(&f.x, &reads, REACH_MARGIN);
+            ceiling = l.ceiling(&f.x, &reads).expect("refreshed for these h");
         }
         if not_converged == 0 {
             break;
         }
-        // A particle stays active if it or a list neighbour is above the tolerance. The
-        // lists are symmetric (every pair with r < 2·max(reach_i, reach_j)), so marking each
-        // unconverged particle and its row finds the same set as testing every row.
+        // the next pass sums the unconverged particles and every particle whose sum reads
+        // an unconverged particle's h, old or new (r < 2·h_j): exact distances, so the set
+        // does not depend on which valid lists hold the pairs
         active.iter_mut().for_each(|a| *a = false);
         for &j in &unconverged {
             active[j] = true;
+            if by_rows {
+                // (the lists are symmetric: this finds every row that holds j)
+                for &k in l.of(j) {
+                    active[k as usize] = true;
+                }
+                continue;
+            }
+            let reach2 = 4.0 * reads[j] * reads[j];
             for &k in l.of(j) {
-                active[k as usize] = true;
+                let k = k as usize;
+                if (f.x[j] - f.x[k]).norm_squared() < reach2 {
+                    active[k] = true;
+                }
             }
         }
+        changed_before = changed;
+    }
+    if by_rows && !l.valid_for(&f.x, &h) {
+        l = fresh(&h);
     }
     f.rho.copy_from_slice(&rho);
     f.h = h;
-    let mut lists = lists.expect("at least one pass");
-    if !lists.valid_for(&f.x, &f.h) {
-        let reach: Vec<f64> = f.h.par_iter().map(|h| h * REACH_MARGIN).collect();
-        lists = NeighbourLists::build(&f.x, &reach);
-    }
-    (lists, passes, not_converged)
+    (l, passes, not_converged)
 }
 
 /// Smallest `r_ij / h_i` over the particles `members` (their nearest neighbour in units of

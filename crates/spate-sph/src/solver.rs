@@ -277,6 +277,10 @@ impl<const D: usize> Solver<D> {
                     .as_ref()
                     .and_then(|r| r.split.as_ref())
                     .is_some_and(|s| s.orientation == crate::refine::SplitOrientation::Spread),
+            scatter_exact: params
+                .refinement
+                .as_ref()
+                .is_some_and(|r| r.active_set == crate::refine::ScatterActiveSet::Exact),
         };
         let loops = *select_any(model, D)
             .downcast::<PairLoops<D>>()
@@ -1003,8 +1007,16 @@ fn step_impl<const D: usize>(
                 step: st.step,
             }
         })?;
-        if splits > 0 || merges > 0 {
-            sc.lists = None; // particles added or indices shifted
+        if merges > 0 {
+            sc.lists = None; // indices shifted
+        } else if splits > 0 {
+            // daughters appended after the mothers, which keep their index: their rows are
+            // built at the next refresh
+            let n_old = sc.lists.as_ref().map_or(0, NeighbourLists::len);
+            match sc.lists.as_mut() {
+                Some(l) if n_old <= st.fluid.len() => l.append_unbuilt(&st.fluid.x[n_old..]),
+                _ => sc.lists = None,
+            }
         }
         obs.enter(Stage::Integrate);
     }
@@ -1042,7 +1054,7 @@ fn step_impl<const D: usize>(
         sc.wall_quiet = wall_quiet(grid, &st.fluid.x, &st.fluid.h);
     }
     obs.enter(Stage::Density);
-    let (nr_max, nr_fail) = if nr && p.refinement.is_some() {
+    let (nr_max, nr_fail) = if let (true, Some(rf)) = (nr, p.refinement.as_ref()) {
         // scatter form, Jacobi fixed point (SCHEME.md §3.6)
         // disjoint borrows: the walls and buffers are read, the fluid is written
         let walls = st.walls.as_ref().zip(sc.wall_grid.as_ref());
@@ -1050,6 +1062,8 @@ fn step_impl<const D: usize>(
         let (lists, passes, fails) = crate::refine::scatter_density(
             &mut st.fluid,
             &rho_pred,
+            sc.lists.take(),
+            rf.active_set,
             walls,
             open,
             p.h_coefficient,

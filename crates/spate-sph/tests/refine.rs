@@ -51,6 +51,7 @@ fn refinement_everywhere() -> Refinement {
         }),
         merge: None,
         max_particles: 100,
+        active_set: ScatterActiveSet::Exact,
     }
 }
 
@@ -421,8 +422,17 @@ fn daughters_pressed_on_a_wall_keep_a_bounded_density() {
     }
     let grid = CellGrid::build(&walls.x, 2.0 * h0);
     let start = vec![rho0; f.len()];
-    let (_, passes, _) =
-        scatter_density(&mut f, &start, Some((&walls, &grid)), None, 1.2, 1e-3, 50);
+    let (_, passes, _) = scatter_density(
+        &mut f,
+        &start,
+        None,
+        ScatterActiveSet::Exact,
+        Some((&walls, &grid)),
+        None,
+        1.2,
+        1e-3,
+        50,
+    );
     let worst = f.rho.iter().map(|r| r / rho0).fold(0.0, f64::max);
     eprintln!(
         "daughters on a wall: largest ρ/ρ0 {worst:.3} after {passes} passes, h {:.4e} .. {:.4e}",
@@ -448,4 +458,97 @@ fn flat_wall(dv: f64, half: i32) -> spate_sph::Walls<2> {
         );
     }
     walls
+}
+
+/// The scatter depth solve gives the same bits whatever lists it is handed: none (built
+/// there, as after a resume), lists of an earlier step at other positions (refreshed there),
+/// or lists with rows still to build for appended daughters. Which particles each pass sums
+/// is decided from exact distances, not from which pairs the lists happen to hold.
+#[test]
+fn the_scatter_solve_does_not_depend_on_the_lists_it_is_given() {
+    use spate_sph::neighbours::NeighbourLists;
+    // a sheet whose mass varies, so the fixed point takes several passes, and a few
+    // daughters appended at the end with a smaller h
+    let mut f = Fluid::<2>::default();
+    let (s, rho0) = (0.02, 30.0);
+    let mut id = 0;
+    for i in 0..24 {
+        for j in 0..18 {
+            let x = Vector::<2>::new(f64::from(i) * s, f64::from(j) * s);
+            let m = rho0 * s * s * (1.0 + 0.3 * (f64::from(i) * 0.7).sin());
+            f.push_particle(id, x, Vector::zeros(), Vector::zeros(), m, rho0, 1.2 * s);
+            id += 1;
+        }
+    }
+    let n_mothers = f.len();
+    for k in 0..6 {
+        let t = f64::from(k) * std::f64::consts::PI / 3.0;
+        let x = Vector::<2>::new(0.2, 0.15) + Vector::<2>::new(t.cos(), t.sin()) * 0.004;
+        f.push_particle(
+            id,
+            x,
+            Vector::zeros(),
+            Vector::zeros(),
+            0.002,
+            rho0,
+            0.9 * 1.2 * s,
+        );
+        id += 1;
+    }
+    let start: Vec<f64> = (0..f.len())
+        .map(|k| rho0 * (1.0 + 0.02 * (k % 5) as f64))
+        .collect();
+    let solve = |lists: Option<NeighbourLists>| {
+        let mut g = f.clone();
+        let (l, passes, fails) = scatter_density(
+            &mut g,
+            &start,
+            lists,
+            ScatterActiveSet::Exact,
+            None,
+            None,
+            1.2,
+            1e-6,
+            50,
+        );
+        assert_eq!(l.len(), g.len());
+        (g.rho, g.h, passes, fails)
+    };
+    let fresh = solve(None);
+    assert!(
+        fresh.2 > 3,
+        "{} passes: the test needs an iterated solve",
+        fresh.2
+    );
+    // lists of the lattice at other positions and smoothing lengths, for all particles
+    let shifted: Vec<Vector<2>> =
+        f.x.iter()
+            .enumerate()
+            .map(|(k, x)| x + Vector::<2>::new(0.004 * ((k % 3) as f64), -0.003))
+            .collect();
+    let reach: Vec<f64> = f.h.iter().map(|h| 1.1 * h).collect();
+    let old = NeighbourLists::build(&shifted, &reach);
+    // and the mothers' lists with the daughters' rows still to build
+    let mut appended = NeighbourLists::build(&f.x[..n_mothers], &reach[..n_mothers]);
+    appended.append_unbuilt(&f.x[n_mothers..]);
+    // and lists far wider than needed
+    let wide: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
+    let wide = NeighbourLists::build(&f.x, &wide);
+    for (name, lists) in [("shifted", old), ("appended", appended), ("wide", wide)] {
+        let got = solve(Some(lists));
+        let same = got
+            .0
+            .iter()
+            .zip(&fresh.0)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+            && got
+                .1
+                .iter()
+                .zip(&fresh.1)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        assert!(
+            same && got.2 == fresh.2 && got.3 == fresh.3,
+            "{name} lists: other bits"
+        );
+    }
 }

@@ -444,9 +444,10 @@ impl<'a, const D: usize> Driver<'a, D> {
     fn go(mut self, fresh: Run<D>, reached: &mut Reached) -> Result<(Exit, String), Fail> {
         let mut tag = fresh.solver.model().tag(D);
         // Checkpoints of earlier versions ran without the features introduced since, each
-        // of which adds a suffix to the model tag: the bed read from its formula (`/exact=1`,
-        // newest), the spread split hexagons (`/spread=1`), the bed lattice (`/lattice=1`) and the balanced bed form (`/wb=1`,
-        // oldest). A scene that omits a feature's field resumes such a checkpoint with what it
+        // of which adds a suffix to the model tag: the scatter solve's exact active set
+        // (`/active=1`, newest), the bed read from its formula (`/exact=1`), the spread split
+        // hexagons (`/spread=1`), the bed lattice (`/lattice=1`) and the balanced bed form
+        // (`/wb=1`, oldest). A scene that omits a feature's field resumes such a checkpoint with what it
         // ran (the same bits as the run that wrote it), not with the newer default. A field
         // the scene sets explicitly rules out the versions before it (they refused it).
         let mut legacy_scene: Option<Scene> = None;
@@ -465,8 +466,24 @@ impl<'a, const D: usize> Driver<'a, D> {
                 .as_ref()
                 .and_then(|r| r.split.as_ref())
                 .is_some_and(|sp| sp.orientation.is_none());
+            let active_set_omitted = self
+                .scene
+                .refinement
+                .as_ref()
+                .is_some_and(|r| r.active_set.is_none());
             type Apply = fn(&mut Scene);
-            let levels: [(&str, bool, Apply, &str, &str); 4] = [
+            let levels: [(&str, bool, Apply, &str, &str); 5] = [
+                (
+                    "/active=1",
+                    active_set_omitted,
+                    |s| {
+                        if let Some(r) = s.refinement.as_mut() {
+                            r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
+                        }
+                    },
+                    "the exact active set of the scatter depth solve",
+                    "the list rows' active set",
+                ),
                 (
                     "/exact=1",
                     n.exact_bed.is_none(),

@@ -26,8 +26,12 @@ fn expect() -> Expect {
     let path = fixture().join("scene.json");
     let mut s = spate_scene::Scene::from_path(&path).expect("scene");
     let hash = spate_scene::scene_hash(&s, &fixture()).expect("hash");
-    // the fixture was written before the spread split hexagons (its model tag has no
-    // `/spread=1`); the worker resumes it turned to the flow, as it ran
+    // the fixture was written before the spread split hexagons and the scatter solve's
+    // exact active set (its model tag has neither `/spread=1` nor `/active=1`); the worker
+    // resumes it turned to the flow and with the list rows' active set, as it ran
+    if let Some(r) = s.refinement.as_mut() {
+        r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
+    }
     if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
         sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
     }

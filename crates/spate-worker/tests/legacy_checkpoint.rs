@@ -125,35 +125,74 @@ fn a_checkpoint_written_before_the_bed_lattice_resumes_with_the_direct_sums() {
     );
 }
 
-/// A checkpoint of a refined run of the version before the spread split hexagons (hexagons
-/// turned to the flow: model tag without `/spread=1`) of a scene that omits
-/// `refinement.split.orientation` resumes with the hexagons turned to the flow and ends where
-/// that version's uninterrupted run ends, not where this version's run of the scene ends.
-#[test]
-fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the_flow() {
-    let tmp = tempfile::tempdir().expect("tempdir");
-    // the radial dam break with splitting everywhere, coarse (4 m: 531 particles, steps of
-    // at most 0.05 s)
+/// The radial dam break with splitting everywhere, coarse (4 m: 531 particles, steps of at
+/// most 0.05 s), to 1 s.
+fn coarse_radial_split_json() -> serde_json::Value {
     let mut json = job_json("radial-dam-break-2d-split");
     json["fluid"][0]["spacing"] = serde_json::json!(4.0);
     json["refinement"]["grid_spacing"] = serde_json::json!([4.0, 4.0]);
     json["numerics"]["time_step"]["max"] = serde_json::json!(0.05);
     json["time"] = serde_json::json!({ "end": 1.0, "output_interval": 0.5 });
+    json
+}
+
+/// A checkpoint of a refined run of the version before the spread split hexagons (hexagons
+/// turned to the flow: model tag without `/spread=1`, nor the later `/active=1`) of a scene
+/// that omits `refinement.split.orientation` and `refinement.active_set` resumes with the
+/// hexagons turned to the flow (and the list rows' active set) and ends where that version's
+/// uninterrupted run ends, not where this version's run of the scene ends.
+#[test]
+fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the_flow() {
+    let tmp = tempfile::tempdir().expect("tempdir");
     resume_2d_legacy_checkpoint(
         tmp.path(),
-        json,
+        coarse_radial_split_json(),
         Legacy {
             make_old: |s| {
+                if let Some(r) = s.refinement.as_mut() {
+                    r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
+                }
                 if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
                     sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
                 }
             },
-            suffix: "/spread=1",
+            suffix: "/spread=1/active=1",
             // after the run's first splits
             stop_at: 5,
             version: "0.11.0",
             warning: "before the spread split hexagons",
             what: "hexagon turns",
+        },
+        |st| {
+            assert!(
+                st.refinement.as_ref().is_some_and(|l| l.splits > 0),
+                "no split before the checkpoint"
+            )
+        },
+    );
+}
+
+/// A checkpoint of a refined run of the version before the scatter depth solve's exact
+/// active set (model tag without `/active=1`) of a scene that omits `refinement.active_set`
+/// resumes with the list rows' active set and ends where that version's uninterrupted run
+/// ends, not where this version's run of the scene ends.
+#[test]
+fn a_refined_checkpoint_written_before_the_exact_active_set_resumes_with_the_list_rows() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    resume_2d_legacy_checkpoint(
+        tmp.path(),
+        coarse_radial_split_json(),
+        Legacy {
+            make_old: |s| {
+                if let Some(r) = s.refinement.as_mut() {
+                    r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
+                }
+            },
+            suffix: "/active=1",
+            stop_at: 5,
+            version: "0.13.0",
+            warning: "before the exact active set of the scatter depth solve",
+            what: "active sets",
         },
         |st| {
             assert!(

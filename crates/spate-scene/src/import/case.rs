@@ -1235,6 +1235,7 @@ fn two_d(input: &CaseInput) -> Result<Imported, ImportError> {
                 orientation: None,
             }),
             merge: None,
+            active_set: None,
         });
     }
     c.tail()?;

@@ -766,6 +766,11 @@ impl NeighbourLists {
                     row.copy_from_slice(row_of(rebuilt[k] as usize));
                     continue;
                 }
+                if new.is_empty() && row.len() == old.of(k).len() {
+                    // no entry dropped, none added
+                    row.copy_from_slice(old.of(k));
+                    continue;
+                }
                 // the kept entries (the rebuilt particles' old ones dropped) merged with
                 // the rebuilt particles now in reach: two sorted runs, disjoint
                 let mut new = new.iter().copied().peekable();

@@ -18,6 +18,7 @@ use thiserror::Error;
 /// Margin on `h` kept in the neighbour lists, so the depth iteration can grow `h` by this
 /// factor without a rebuild.
 const REACH_MARGIN: f64 = 1.25;
+
 /// Squared distance below which two particles count as coincident (no gradient term).
 const COINCIDENT: f64 = 1e-24;
 
@@ -1456,7 +1457,7 @@ fn density_solve<const D: usize>(
     // not depend on it, since every sum tests the exact kernel support.
     obs.enter(Stage::Neighbours);
     refresh_lists(&mut sc.lists, &f.x, &h_start);
-    let mut reused = sc.lists.take();
+    let reused = sc.lists.take();
     if !nr {
         let lists = reused.expect("lists were just refreshed");
         obs.enter(Stage::Density);
@@ -1465,135 +1466,128 @@ fn density_solve<const D: usize>(
         st.fluid.h = h_start;
         return (0, 0);
     }
-    let mut reach: Vec<f64> = h_start
-        .par_iter()
-        .with_min_len(PAR_GRAIN)
-        .map(|h| h * REACH_MARGIN)
-        .collect();
     let walls = wall_parts(sc, st);
     let quiet = &sc.wall_quiet;
     let open = open_parts(sc, st);
-    loop {
-        let lists = match reused.take() {
-            Some(l) => l,
-            None => {
-                obs.enter(Stage::Neighbours);
-                NeighbourLists::build(&f.x, &reach)
-            }
-        };
-        obs.enter(Stage::Density);
-        let dim = D as f64;
-        let results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
-            .into_par_iter()
-            .with_min_len(PAR_GRAIN)
-            .map(|i| {
-                let xi = f.x[i];
-                let (m, h0, rho0) = (f.mass[i], f.h0[i], f.rho0[i]);
-                let mut rho = rho_start[i];
-                let mut h = h_of_rho::<D>(h0, rho0, rho);
-                let mut h_peak = h;
-                let mut fixed_point = false;
-                let mut converged = false;
-                let mut iters = 0;
-                while iters <= p.nr_max_iterations {
-                    iters += 1;
-                    h_peak = h_peak.max(h);
-                    let k = Scaled::new::<D>(h);
-                    let mut s = m * k.w;
-                    let mut alpha = 0.0;
-                    let lim = 4.0 * h * h;
-                    for &j in lists.of(i) {
-                        let j = j as usize;
-                        let r2 = (xi - f.x[j]).norm_squared();
-                        if r2 < lim {
-                            let r = r2.sqrt();
-                            s += f.mass[j] * k.value(r);
-                            alpha -= f.mass[j] * r * k.slope(r);
-                        }
-                    }
-                    if let (Some((wl, grid)), false) = (walls, walls_quiet(quiet, i, h)) {
-                        wl.for_each_ghost(
-                            grid,
-                            &xi,
-                            &f.v[i],
-                            h,
-                            h0,
-                            m,
-                            p.h_coefficient,
-                            |r, _, mg| {
-                                let r = r.norm();
-                                s += mg * k.value(r);
-                                alpha -= mg * r * k.slope(r);
-                            },
-                        );
-                    }
-                    if let Some((ob, og)) = open {
-                        ob.for_each_near(og, &xi, h, |b, _, r2| {
-                            let r = r2.sqrt();
-                            s += ob.buffer.mass[b] * k.value(r);
-                            alpha -= ob.buffer.mass[b] * r * k.slope(r);
-                        });
-                    }
-                    let res = rho - s;
-                    converged = res.abs() < p.nr_tolerance * rho;
-                    if !fixed_point && h_floored(rho0, rho) {
-                        // h at its floor does not follow ρ: the density is the sum at that h
-                        rho = s;
-                        h = h_of_rho::<D>(h0, rho0, rho);
-                    } else if !fixed_point {
-                        let next = rho * (1.0 - dim * res / (dim * res + alpha));
-                        if next > 0.0 && next.is_finite() {
-                            rho = next;
-                            h = h_of_rho::<D>(h0, rho0, rho);
-                        } else {
-                            fixed_point = true;
-                        }
-                    }
-                    if fixed_point {
-                        // safeguard of the reference: fixed-point iteration with h ≥ h0
-                        rho = s;
-                        h = h_of_rho::<D>(h0, rho0, rho).max(h0);
-                    }
-                    if converged {
-                        break;
-                    }
+    let dim = D as f64;
+    // one particle's Newton–Raphson from its start: (ρ, h, iterations, converged, largest h of
+    // its iterates); it reads only its own row, so it is exact whenever the row held every
+    // neighbour within 2·(largest h)
+    let solve_one = |i: usize, lists: &NeighbourLists| -> (f64, f64, u32, bool, f64) {
+        let xi = f.x[i];
+        let (m, h0, rho0) = (f.mass[i], f.h0[i], f.rho0[i]);
+        let mut rho = rho_start[i];
+        let mut h = h_of_rho::<D>(h0, rho0, rho);
+        let mut h_peak = h;
+        let mut fixed_point = false;
+        let mut converged = false;
+        let mut iters = 0;
+        while iters <= p.nr_max_iterations {
+            iters += 1;
+            h_peak = h_peak.max(h);
+            let k = Scaled::new::<D>(h);
+            let mut s = m * k.w;
+            let mut alpha = 0.0;
+            let lim = 4.0 * h * h;
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let r2 = (xi - f.x[j]).norm_squared();
+                if r2 < lim {
+                    let r = r2.sqrt();
+                    s += f.mass[j] * k.value(r);
+                    alpha -= f.mass[j] * r * k.slope(r);
                 }
-                (rho, h, iters, converged, h_peak.max(h))
-            })
-            .collect();
-        // the lists must have covered every iterate's support, not only the final one
-        let peaks: Vec<f64> = results
-            .par_iter()
-            .with_min_len(PAR_GRAIN)
-            .map(|r| r.4)
-            .collect();
-        if lists.valid_for(&f.x, &peaks) {
-            // write back in parallel; the reductions are a max and an integer count (exact)
-            let fl = &mut st.fluid;
-            let (nmax, fails) = fl
-                .rho
-                .par_iter_mut()
-                .with_min_len(PAR_GRAIN)
-                .zip(fl.h.par_iter_mut().with_min_len(PAR_GRAIN))
-                .zip(results.par_iter().with_min_len(PAR_GRAIN))
-                .map(|((rho, h), r)| {
-                    *rho = r.0;
-                    *h = r.1;
-                    (r.2, u32::from(!r.3))
-                })
-                .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
-            sc.lists = Some(lists);
-            return (nmax, fails);
+            }
+            if let (Some((wl, grid)), false) = (walls, walls_quiet(quiet, i, h)) {
+                wl.for_each_ghost(grid, &xi, &f.v[i], h, h0, m, p.h_coefficient, |r, _, mg| {
+                    let r = r.norm();
+                    s += mg * k.value(r);
+                    alpha -= mg * r * k.slope(r);
+                });
+            }
+            if let Some((ob, og)) = open {
+                ob.for_each_near(og, &xi, h, |b, _, r2| {
+                    let r = r2.sqrt();
+                    s += ob.buffer.mass[b] * k.value(r);
+                    alpha -= ob.buffer.mass[b] * r * k.slope(r);
+                });
+            }
+            let res = rho - s;
+            converged = res.abs() < p.nr_tolerance * rho;
+            if !fixed_point && h_floored(rho0, rho) {
+                // h at its floor does not follow ρ: the density is the sum at that h
+                rho = s;
+                h = h_of_rho::<D>(h0, rho0, rho);
+            } else if !fixed_point {
+                let next = rho * (1.0 - dim * res / (dim * res + alpha));
+                if next > 0.0 && next.is_finite() {
+                    rho = next;
+                    h = h_of_rho::<D>(h0, rho0, rho);
+                } else {
+                    fixed_point = true;
+                }
+            }
+            if fixed_point {
+                // safeguard of the reference: fixed-point iteration with h ≥ h0
+                rho = s;
+                h = h_of_rho::<D>(h0, rho0, rho).max(h0);
+            }
+            if converged {
+                break;
+            }
         }
-        // some h grew past the lists' reach: widen and redo from the same start (deterministic)
-        reach
-            .par_iter_mut()
-            .with_min_len(PAR_GRAIN)
-            .zip(&peaks)
-            .for_each(|(r, h)| {
-                *r = r.max(h * REACH_MARGIN);
-            });
+        (rho, h, iters, converged, h_peak.max(h))
+    };
+    let mut lists = reused.expect("lists were just refreshed");
+    obs.enter(Stage::Density);
+    let mut results: Vec<(f64, f64, u32, bool, f64)> = (0..f.len())
+        .into_par_iter()
+        .with_min_len(PAR_GRAIN)
+        .map(|i| solve_one(i, &lists))
+        .collect();
+    // what the lists hold: every pair within 2·max(H_i, H_j)
+    let mut held = h_start;
+    loop {
+        let ceiling = lists
+            .ceiling(&f.x, &held)
+            .expect("lists valid for the h they were refreshed for");
+        // a particle whose iterates outgrew what its row is known to hold is solved again
+        // from the same start with lists refreshed for them (deterministic: the same bits
+        // as if the lists had been wide enough from the start)
+        let redo: Vec<usize> = (0..f.len())
+            .filter(|&i| results[i].4 > ceiling[i])
+            .collect();
+        if redo.is_empty() {
+            break;
+        }
+        obs.enter(Stage::Neighbours);
+        for &i in &redo {
+            held[i] = held[i].max(results[i].4);
+        }
+        lists.refresh(&f.x, &held, REACH_MARGIN);
+        obs.enter(Stage::Density);
+        let again: Vec<(f64, f64, u32, bool, f64)> =
+            redo.par_iter().map(|&i| solve_one(i, &lists)).collect();
+        for (&i, r) in redo.iter().zip(again) {
+            results[i] = r;
+        }
     }
+    // write back in parallel; the reductions are a max and an integer count (exact)
+    let fl = &mut st.fluid;
+    let (nmax, fails) = fl
+        .rho
+        .par_iter_mut()
+        .with_min_len(PAR_GRAIN)
+        .zip(fl.h.par_iter_mut().with_min_len(PAR_GRAIN))
+        .zip(results.par_iter().with_min_len(PAR_GRAIN))
+        .map(|((rho, h), r)| {
+            *rho = r.0;
+            *h = r.1;
+            (r.2, u32::from(!r.3))
+        })
+        .reduce(|| (0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
+    sc.lists = Some(lists);
+    (nmax, fails)
 }
 
 /// Lists valid for particles at `x` with smoothing lengths `h`: the previous ones as they

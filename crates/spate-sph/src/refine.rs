@@ -39,7 +39,7 @@
 //! kernel with its own `h`) iterated as a global Jacobi fixed point (SCHEME.md §3.6):
 //! [`scatter_density`].
 
-use crate::kernel::{h_pow, sigma, w, w0, w_scaled};
+use crate::kernel::{sigma, w, w0};
 use crate::neighbours::{CellGrid, NeighbourLists};
 use crate::open::OpenBoundaries;
 use crate::solver::h_of_rho;
@@ -812,11 +812,6 @@ pub fn scatter_density<const D: usize>(
         .expect("lists valid for these particles");
     // the h the lists were last built with (`ListRows` only)
     let mut built_h = h.clone();
-    // per particle j, what every sum over it needs of h_j: the support test 4·h_j² and the
-    // kernel scale σ/h_j^D (the same operations as `w`, done once per particle and pass
-    // instead of once per pair)
-    let support = |h: f64| (4.0 * h * h, sigma::<D>() / h_pow::<D>(h));
-    let mut kern: Vec<(f64, f64)> = h.par_iter().map(|&h| support(h)).collect();
     let mut passes = 0;
     let mut not_converged = 0;
     let mut active = vec![true; n];
@@ -833,7 +828,7 @@ pub fn scatter_density<const D: usize>(
             built_h.copy_from_slice(&h);
         }
         let fr = &*f;
-        let (hr, rr, act, lr, kr) = (&h, &rho, &active, &l, &kern);
+        let (hr, rr, act, lr) = (&h, &rho, &active, &l);
         let sums: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| {
@@ -846,10 +841,10 @@ pub fn scatter_density<const D: usize>(
                 let mut s = own;
                 for &j in lr.of(i) {
                     let j = j as usize;
-                    let (lim, scale) = kr[j];
+                    let hj = hr[j];
                     let r2 = (xi - fr.x[j]).norm_squared();
-                    if r2 < lim {
-                        s += fr.mass[j] * w_scaled(r2.sqrt() / hr[j], scale);
+                    if r2 < 4.0 * hj * hj {
+                        s += fr.mass[j] * w::<D>(r2.sqrt(), hj);
                     }
                 }
                 if let Some((wl, grid)) = walls {
@@ -893,7 +888,6 @@ pub fn scatter_density<const D: usize>(
             for (&i, hi) in changed.iter().zip(new_h) {
                 h[i] = hi;
                 reads[i] = reads[i].max(hi);
-                kern[i] = support(hi);
             }
         }
         if !by_rows && changed.iter().any(|&i| reads[i] > ceiling[i]) {

@@ -350,6 +350,25 @@ impl<const D: usize> Levels<D> {
         Levels { grids, flat }
     }
 
+    /// Append particle `i`'s row (the pairs of [`Self::for_each_pair`], sorted, each once) to
+    /// `buf` and return its length: one row of [`NeighbourLists::build`] or of a refresh.
+    fn push_row(&self, i: usize, x: &[Vector<D>], reach: &[f64], buf: &mut Vec<u32>) -> u32 {
+        let start = buf.len();
+        self.for_each_pair(i, x, reach, |j| buf.push(j));
+        let row = &mut buf[start..];
+        row.sort_unstable();
+        // a large-h particle can be found both in a cell and on the large list
+        let mut len = 0;
+        for k in 0..row.len() {
+            if k == 0 || row[k] != row[k - 1] {
+                row[len] = row[k];
+                len += 1;
+            }
+        }
+        buf.truncate(start + len);
+        len as u32
+    }
+
     /// Call `f(j)` for every particle `j ≠ i` with `|x_i − x_j|² < (2·max(reach_i, reach_j))²`
     /// (the pairs of [`NeighbourLists::build`]), testing the candidates of each cell from the
     /// levels' own copies in grid order (contiguous reads) instead of through their indices;
@@ -450,20 +469,7 @@ impl NeighbourLists {
                 let mut counts = Vec::with_capacity(ROW_CHUNK);
                 let mut buf: Vec<u32> = Vec::with_capacity(ROW_CHUNK * 40);
                 for i in c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n) {
-                    let start = buf.len();
-                    levels.for_each_pair(i, x, reach, |j| buf.push(j));
-                    let row = &mut buf[start..];
-                    row.sort_unstable();
-                    // a large-h particle can be found both in a cell and on the large list
-                    let mut len = 0;
-                    for k in 0..row.len() {
-                        if k == 0 || row[k] != row[k - 1] {
-                            row[len] = row[k];
-                            len += 1;
-                        }
-                    }
-                    buf.truncate(start + len);
-                    counts.push(len as u32);
+                    counts.push(levels.push_row(i, x, reach, &mut buf));
                 }
                 (counts, buf)
             })
@@ -669,19 +675,7 @@ impl NeighbourLists {
                 let mut counts = Vec::with_capacity(part.len());
                 let mut buf: Vec<u32> = Vec::with_capacity(part.len() * 64);
                 for &b in part {
-                    let start = buf.len();
-                    levels.for_each_pair(b as usize, &anchors, &self.reach, |j| buf.push(j));
-                    let row = &mut buf[start..];
-                    row.sort_unstable();
-                    let mut len = 0;
-                    for k in 0..row.len() {
-                        if k == 0 || row[k] != row[k - 1] {
-                            row[len] = row[k];
-                            len += 1;
-                        }
-                    }
-                    buf.truncate(start + len);
-                    counts.push(len as u32);
+                    counts.push(levels.push_row(b as usize, &anchors, &self.reach, &mut buf));
                 }
                 (counts, buf)
             })

@@ -136,6 +136,22 @@ fn coarse_radial_split_json() -> serde_json::Value {
     json
 }
 
+/// The scatter depth solve of the versions before 2026-12-25 (`refinement.active_set`).
+fn with_list_rows(s: &mut spate_scene::Scene) {
+    if let Some(r) = s.refinement.as_mut() {
+        r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
+    }
+}
+
+/// The check on the refined runs' checkpoint: particles have split by then, so the older
+/// and newer models have already taken different steps.
+fn split_before_the_checkpoint(st: &State<2>) {
+    assert!(
+        st.refinement.as_ref().is_some_and(|l| l.splits > 0),
+        "no split before the checkpoint"
+    )
+}
+
 /// A checkpoint of a refined run of the version before the spread split hexagons (hexagons
 /// turned to the flow: model tag without `/spread=1`, nor the later `/active=1`) of a scene
 /// that omits `refinement.split.orientation` and `refinement.active_set` resumes with the
@@ -149,9 +165,7 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
         coarse_radial_split_json(),
         Legacy {
             make_old: |s| {
-                if let Some(r) = s.refinement.as_mut() {
-                    r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
-                }
+                with_list_rows(s);
                 if let Some(sp) = s.refinement.as_mut().and_then(|r| r.split.as_mut()) {
                     sp.orientation = Some(spate_scene::SplitOrientationSpec::Velocity);
                 }
@@ -163,12 +177,7 @@ fn a_refined_checkpoint_written_before_the_spread_hexagons_resumes_turned_to_the
             warning: "before the spread split hexagons",
             what: "hexagon turns",
         },
-        |st| {
-            assert!(
-                st.refinement.as_ref().is_some_and(|l| l.splits > 0),
-                "no split before the checkpoint"
-            )
-        },
+        split_before_the_checkpoint,
     );
 }
 
@@ -183,23 +192,14 @@ fn a_refined_checkpoint_written_before_the_exact_active_set_resumes_with_the_lis
         tmp.path(),
         coarse_radial_split_json(),
         Legacy {
-            make_old: |s| {
-                if let Some(r) = s.refinement.as_mut() {
-                    r.active_set = Some(spate_scene::ActiveSetSpec::ListRows);
-                }
-            },
+            make_old: with_list_rows,
             suffix: "/active=1",
             stop_at: 5,
             version: "0.13.0",
             warning: "before the exact active set of the scatter depth solve",
             what: "active sets",
         },
-        |st| {
-            assert!(
-                st.refinement.as_ref().is_some_and(|l| l.splits > 0),
-                "no split before the checkpoint"
-            )
-        },
+        split_before_the_checkpoint,
     );
 }
 
